@@ -1,0 +1,59 @@
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc objdetect)
+find_package(embree 3 REQUIRED)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(Threads REQUIRED)
+
+set(FACEKEEP_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
+if(FACEKEEP_WERROR)
+  list(APPEND FACEKEEP_WARNINGS -Werror)
+endif()
+
+add_library(facekeep_core STATIC
+  src/mesh.cpp
+  src/occluders.cpp
+  src/sampling.cpp
+  src/detector.cpp
+  src/scoring.cpp
+  src/morphology.cpp
+  src/groups.cpp
+  src/weights.cpp)
+target_include_directories(facekeep_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(facekeep_core PUBLIC ${OpenCV_LIBS} PRIVATE embree OpenMP::OpenMP_CXX Threads::Threads)
+target_compile_options(facekeep_core PRIVATE ${FACEKEEP_WARNINGS})
+
+if(FACEKEEP_BUILD_PYTHON)
+  set(Python_EXECUTABLE "${FACEKEEP_PYTHON}")
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(Python 3 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 2.6 CONFIG REQUIRED)
+  pybind11_add_module(_native python/module.cpp)
+  target_link_libraries(_native PRIVATE facekeep_core)
+  target_compile_options(_native PRIVATE -Wall -Wextra)
+  # the module lands inside the add-on package: `import facekeep._native`
+  set(FACEKEEP_ADDON_DIR ${PROJECT_SOURCE_DIR}/addon/facekeep)
+  set_target_properties(_native PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${FACEKEEP_ADDON_DIR}
+                                           LIBRARY_OUTPUT_DIRECTORY_RELEASE ${FACEKEEP_ADDON_DIR}
+                                           LIBRARY_OUTPUT_DIRECTORY_DEBUG ${FACEKEEP_ADDON_DIR})
+  message(STATUS "FaceKeep: _native for ${Python_EXECUTABLE} (${Python_VERSION}) -> ${FACEKEEP_ADDON_DIR}")
+
+  # an add-on zip a user installs from Blender's preferences
+  set(FACEKEEP_ZIP ${PROJECT_BINARY_DIR}/facekeep-addon-${PROJECT_VERSION}.zip)
+  add_custom_target(addon_zip ALL
+    COMMAND ${CMAKE_COMMAND} -E rm -f ${FACEKEEP_ZIP}
+    COMMAND ${CMAKE_COMMAND} -E tar cf ${FACEKEEP_ZIP} --format=zip facekeep
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/addon
+    DEPENDS _native
+    COMMENT "Packing the add-on into ${FACEKEEP_ZIP}"
+    VERBATIM)
+endif()
+
+if(FACEKEEP_BUILD_BENCH)
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_executable(facekeep_bench bench/bench_core.cpp)
+    target_link_libraries(facekeep_bench PRIVATE facekeep_core benchmark::benchmark)
+  else()
+    message(STATUS "FaceKeep: Google Benchmark not found, benchmarks are not built")
+  endif()
+endif()

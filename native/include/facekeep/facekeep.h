@@ -1,0 +1,11 @@
+// FaceKeep native core: every stage of the face-weight pipeline.
+#pragma once
+
+#include "facekeep/detector.h"
+#include "facekeep/groups.h"
+#include "facekeep/mesh.h"
+#include "facekeep/morphology.h"
+#include "facekeep/occluders.h"
+#include "facekeep/sampling.h"
+#include "facekeep/scoring.h"
+#include "facekeep/weights.h"

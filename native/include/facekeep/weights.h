@@ -1,0 +1,22 @@
+// Final per-vertex weights from filtered scores (thesis §3.6.4) and smoothing.
+#pragma once
+
+#include <cstddef>
+
+#include "facekeep/mesh.h"
+
+namespace facekeep {
+
+// scores: n values >= 0 (negative ones count as 0), finite; out: n values (may alias).
+// importance >= 0 (A). Simplygon's convention, above 1 preserves more:
+// out = 1 + A * d / d_max, all 1 when every score is 0.
+void decimation_weights(const float* scores, std::size_t n, float importance, float* out);
+// out = d / d_max in [0, 1] (all 0 when every score is 0), for Blender vertex groups.
+void importance_weights(const float* scores, std::size_t n, float* out);
+// Laplacian smoothing on the one-ring of the welded nodes: each iteration sets
+// every node to (1 - factor) * value + factor * mean(neighbours) (isolated
+// nodes keep their value). values, out: #V (may alias); iterations >= 0;
+// factor in [0, 1].
+void smooth(const Mesh& mesh, const float* values, float* out, int iterations = 1, float factor = 0.5f);
+
+}  // namespace facekeep

@@ -1,0 +1,242 @@
+// Mesh: welding by position and one-ring connectivity in CSR form.
+//
+// Based on: the usual spatial-hash vertex welding (cells of twice the tolerance,
+// so a vertex only has to look into the 2x2x2 block of cells nearest to it) and
+// union-find with path halving; CSR adjacency as in libigl's adjacency_list.
+// Data flow: positions -> cell of every vertex -> union of close pairs -> node id
+// per vertex (numbered by lowest vertex) -> triangle edges on nodes -> CSR.
+#include "facekeep/mesh.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <tuple>
+
+#include "check.h"
+
+namespace facekeep {
+namespace {
+
+struct UnionFind {
+    std::vector<std::uint32_t> parent;
+    explicit UnionFind(std::size_t n) : parent(n) {
+        for (std::size_t i = 0; i < n; ++i) parent[i] = static_cast<std::uint32_t>(i);
+    }
+    std::uint32_t find(std::uint32_t x) {
+        while (parent[x] != x) {
+            parent[x] = parent[parent[x]];
+            x = parent[x];
+        }
+        return x;
+    }
+    // The smaller index becomes the root, so a set's root is its lowest member.
+    void unite(std::uint32_t a, std::uint32_t b) {
+        a = find(a);
+        b = find(b);
+        if (a == b) return;
+        if (a < b) parent[b] = a;
+        else parent[a] = b;
+    }
+};
+
+struct Cell {
+    std::int64_t x, y, z;
+    bool operator==(const Cell& o) const { return x == o.x && y == o.y && z == o.z; }
+};
+
+std::uint64_t hash_cell(const Cell& c) {
+    std::uint64_t h = static_cast<std::uint64_t>(c.x) * 0x9E3779B97F4A7C15ull;
+    h ^= static_cast<std::uint64_t>(c.y) * 0xC2B2AE3D27D4EB4Full + (h << 6) + (h >> 2);
+    h ^= static_cast<std::uint64_t>(c.z) * 0x165667B19E3779F9ull + (h << 6) + (h >> 2);
+    return h ^ (h >> 31);
+}
+
+void weld_exact(const std::vector<float>& p, UnionFind& sets) {
+    const std::size_t n = p.size() / 3;
+    std::vector<std::uint32_t> order(n);
+    for (std::size_t i = 0; i < n; ++i) order[i] = static_cast<std::uint32_t>(i);
+    auto key = [&](std::uint32_t i) { return std::make_tuple(p[3 * i], p[3 * i + 1], p[3 * i + 2]); };
+    std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) { return key(a) < key(b); });
+    for (std::size_t i = 1; i < n; ++i)
+        if (key(order[i]) == key(order[i - 1])) sets.unite(order[i], order[i - 1]);
+}
+
+void weld_tolerant(const std::vector<float>& p, const std::array<float, 6>& box, double tol, UnionFind& sets) {
+    const std::size_t n = p.size() / 3;
+    const double cell_size = 2.0 * tol;
+    const double tol2 = tol * tol;
+    std::vector<Cell> cells(n);
+    std::vector<double> frac(3 * n);
+    for (std::size_t i = 0; i < n; ++i) {
+        double c[3];
+        for (int k = 0; k < 3; ++k) {
+            double u = (static_cast<double>(p[3 * i + k]) - box[k]) / cell_size;
+            c[k] = std::floor(u);
+            frac[3 * i + k] = u - c[k];
+        }
+        cells[i] = {static_cast<std::int64_t>(c[0]), static_cast<std::int64_t>(c[1]), static_cast<std::int64_t>(c[2])};
+    }
+
+    // open addressing: slot -> first vertex of a cell; chain through next[]
+    std::size_t capacity = 16;
+    while (capacity < 2 * n) capacity <<= 1;
+    const std::uint32_t empty = std::numeric_limits<std::uint32_t>::max();
+    std::vector<std::uint32_t> table(capacity, empty);
+    std::vector<std::uint32_t> next(n, empty);
+    auto slot_of = [&](const Cell& c) {
+        std::size_t s = hash_cell(c) & (capacity - 1);
+        while (table[s] != empty && !(cells[table[s]] == c)) s = (s + 1) & (capacity - 1);
+        return s;
+    };
+    for (std::size_t i = 0; i < n; ++i) {
+        std::size_t s = slot_of(cells[i]);
+        next[i] = table[s];
+        table[s] = static_cast<std::uint32_t>(i);
+    }
+
+    // each vertex looks into the 2x2x2 block of cells nearest to it
+    for (std::size_t i = 0; i < n; ++i) {
+        const Cell& c = cells[i];
+        const std::int64_t d[3] = {frac[3 * i] < 0.5 ? -1 : 1, frac[3 * i + 1] < 0.5 ? -1 : 1,
+                                   frac[3 * i + 2] < 0.5 ? -1 : 1};
+        for (int corner = 0; corner < 8; ++corner) {
+            Cell q{c.x + ((corner & 1) ? d[0] : 0), c.y + ((corner & 2) ? d[1] : 0), c.z + ((corner & 4) ? d[2] : 0)};
+            std::uint32_t j = table[slot_of(q)];
+            for (; j != empty; j = next[j]) {
+                if (j >= i) continue;
+                double dx = static_cast<double>(p[3 * i]) - p[3 * j];
+                double dy = static_cast<double>(p[3 * i + 1]) - p[3 * j + 1];
+                double dz = static_cast<double>(p[3 * i + 2]) - p[3 * j + 2];
+                if (dx * dx + dy * dy + dz * dz <= tol2) sets.unite(static_cast<std::uint32_t>(i), j);
+            }
+        }
+    }
+}
+
+}  // namespace
+
+Mesh::Mesh(const float* positions, std::size_t vertex_count, const std::uint32_t* triangles,
+           std::size_t triangle_count, float weld_tolerance) {
+    using detail::fail;
+    if (vertex_count == 0) fail("positions is empty: a mesh needs at least one vertex");
+    if (vertex_count >= std::numeric_limits<std::uint32_t>::max())
+        fail("positions has ", vertex_count, " rows, more than 32-bit indices can address");
+    if (!std::isfinite(weld_tolerance) || weld_tolerance < 0.0f)
+        fail("weld_tolerance must be a finite value >= 0, got ", weld_tolerance);
+    detail::require_finite("positions", positions, 3 * vertex_count, 3);
+    for (std::size_t i = 0; i < 3 * triangle_count; ++i)
+        if (triangles[i] >= vertex_count)
+            fail("triangles[", i / 3, ", ", i % 3, "] = ", triangles[i], " is out of range for ", vertex_count,
+                 " vertices");
+
+    positions_.assign(positions, positions + 3 * vertex_count);
+    triangles_.assign(triangles, triangles + 3 * triangle_count);
+
+    // bounds
+    bounds_ = {positions_[0], positions_[1], positions_[2], positions_[0], positions_[1], positions_[2]};
+    for (std::size_t i = 0; i < vertex_count; ++i)
+        for (int k = 0; k < 3; ++k) {
+            bounds_[k] = std::min(bounds_[k], positions_[3 * i + k]);
+            bounds_[3 + k] = std::max(bounds_[3 + k], positions_[3 * i + k]);
+        }
+
+    // weld
+    UnionFind sets(vertex_count);
+    const double tol = static_cast<double>(weld_tolerance) * diagonal();
+    if (tol > 0.0) weld_tolerant(positions_, bounds_, tol, sets);
+    else weld_exact(positions_, sets);
+
+    // node ids, numbered in order of their lowest vertex
+    vertex_node_.resize(vertex_count);
+    for (std::size_t v = 0; v < vertex_count; ++v) {
+        std::uint32_t root = sets.find(static_cast<std::uint32_t>(v));
+        if (root == v) {
+            vertex_node_[v] = static_cast<std::uint32_t>(node_first_vertex_.size());
+            node_first_vertex_.push_back(root);
+        } else {
+            vertex_node_[v] = vertex_node_[root];
+        }
+    }
+    const std::size_t nodes = node_first_vertex_.size();
+
+    // count edge ends per node (both directions of all three edges)
+    std::vector<std::uint32_t> degree(nodes + 1, 0);
+    for (std::size_t t = 0; t < triangle_count; ++t) {
+        std::uint32_t a = vertex_node_[triangles_[3 * t]], b = vertex_node_[triangles_[3 * t + 1]],
+                      c = vertex_node_[triangles_[3 * t + 2]];
+        if (a == b || b == c || a == c) continue;
+        ++valid_triangles_;
+        degree[a] += 2;
+        degree[b] += 2;
+        degree[c] += 2;
+    }
+
+    // build CSR offsets, fill, then sort and deduplicate each row in place
+    std::vector<std::uint32_t> start(nodes + 1, 0);
+    for (std::size_t n = 0; n < nodes; ++n) start[n + 1] = start[n] + degree[n];
+    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    std::vector<std::uint32_t> ends(start[nodes]);
+    for (std::size_t t = 0; t < triangle_count; ++t) {
+        std::uint32_t n3[3] = {vertex_node_[triangles_[3 * t]], vertex_node_[triangles_[3 * t + 1]],
+                               vertex_node_[triangles_[3 * t + 2]]};
+        if (n3[0] == n3[1] || n3[1] == n3[2] || n3[0] == n3[2]) continue;
+        for (int k = 0; k < 3; ++k) {
+            std::uint32_t a = n3[k], b = n3[(k + 1) % 3];
+            ends[fill[a]++] = b;
+            ends[fill[b]++] = a;
+        }
+    }
+    offsets_.assign(nodes + 1, 0);
+    std::size_t out = 0;
+    for (std::size_t n = 0; n < nodes; ++n) {
+        auto first = ends.begin() + start[n], last = ends.begin() + start[n + 1];
+        std::sort(first, last);
+        last = std::unique(first, last);
+        for (auto it = first; it != last; ++it) ends[out++] = *it;
+        offsets_[n + 1] = static_cast<std::uint32_t>(out);
+    }
+    ends.resize(out);
+    ends.shrink_to_fit();
+    adjacency_ = std::move(ends);
+}
+
+std::vector<std::uint32_t> Mesh::neighbors(std::size_t v) const {
+    if (v >= vertex_count())
+        throw std::out_of_range("vertex " + std::to_string(v) + " is out of range for " +
+                                std::to_string(vertex_count()) + " vertices");
+    std::uint32_t n = vertex_node_[v];
+    std::vector<std::uint32_t> result;
+    for (std::uint32_t k = offsets_[n]; k < offsets_[n + 1]; ++k) result.push_back(node_first_vertex_[adjacency_[k]]);
+    std::sort(result.begin(), result.end());
+    return result;
+}
+
+float Mesh::diagonal() const {
+    float dx = bounds_[3] - bounds_[0], dy = bounds_[4] - bounds_[1], dz = bounds_[5] - bounds_[2];
+    return std::sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+std::size_t Mesh::component_count() const {
+    UnionFind sets(node_count());
+    for (std::size_t n = 0; n < node_count(); ++n)
+        for (std::uint32_t k = offsets_[n]; k < offsets_[n + 1]; ++k)
+            sets.unite(static_cast<std::uint32_t>(n), adjacency_[k]);
+    std::size_t roots = 0;
+    for (std::size_t n = 0; n < node_count(); ++n) roots += sets.find(static_cast<std::uint32_t>(n)) == n;
+    return roots;
+}
+
+std::vector<float> gather_nodes(const Mesh& mesh, const float* vertex_values) {
+    std::vector<float> nodes(mesh.node_count(), -std::numeric_limits<float>::infinity());
+    const auto& map = mesh.vertex_node();
+    for (std::size_t v = 0; v < map.size(); ++v) nodes[map[v]] = std::max(nodes[map[v]], vertex_values[v]);
+    return nodes;
+}
+
+void scatter_nodes(const Mesh& mesh, const std::vector<float>& node_values, float* vertex_values) {
+    const auto& map = mesh.vertex_node();
+    for (std::size_t v = 0; v < map.size(); ++v) vertex_values[v] = node_values[map[v]];
+}
+
+}  // namespace facekeep

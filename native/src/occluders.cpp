@@ -1,0 +1,146 @@
+// Occluders: Embree 3 device + scene owner.
+//
+// Based on: the Embree 3 API (rtcNewDevice, triangle geometry, rtcOccluded1/8).
+// Data flow: copy positions and indices into Embree-owned buffers -> commit the
+// geometry -> attach to the scene -> release our handle -> commit the scene.
+// Errors reported through the device callback are collected and rethrown.
+#include "facekeep/occluders.h"
+
+#include <embree3/rtcore.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+
+#include "check.h"
+
+namespace facekeep {
+
+struct Occluders::Impl {
+    RTCDevice device = nullptr;
+    RTCScene scene = nullptr;
+    bool packets8 = false;
+    std::mutex error_mutex;
+    std::string error;
+
+    static void on_error(void* user, RTCError code, const char* message) {
+        auto* self = static_cast<Impl*>(user);
+        std::lock_guard<std::mutex> lock(self->error_mutex);
+        if (self->error.empty())
+            self->error = "Embree error " + std::to_string(static_cast<int>(code)) + ": " + (message ? message : "");
+    }
+    void raise_if_failed(const char* step) {
+        std::lock_guard<std::mutex> lock(error_mutex);
+        if (!error.empty()) throw std::runtime_error(std::string("Occluders: ") + step + ": " + error);
+    }
+    ~Impl() {
+        if (scene) rtcReleaseScene(scene);
+        if (device) rtcReleaseDevice(device);
+    }
+};
+
+Occluders::Occluders(const float* positions, std::size_t vertex_count, const std::uint32_t* triangles,
+                     std::size_t triangle_count)
+    : impl_(std::make_unique<Impl>()), vertex_count_(vertex_count), triangle_count_(triangle_count) {
+    using detail::fail;
+    if (vertex_count == 0) fail("positions is empty: occluders need at least one vertex");
+    if (triangle_count == 0) fail("triangles is empty: occluders need at least one triangle");
+    if (vertex_count >= std::numeric_limits<std::uint32_t>::max())
+        fail("positions has ", vertex_count, " rows, more than 32-bit indices can address");
+    detail::require_finite("positions", positions, 3 * vertex_count, 3);
+    for (std::size_t i = 0; i < 3 * triangle_count; ++i)
+        if (triangles[i] >= vertex_count)
+            fail("triangles[", i / 3, ", ", i % 3, "] = ", triangles[i], " is out of range for ", vertex_count,
+                 " vertices");
+
+    Impl& im = *impl_;
+    im.device = rtcNewDevice(nullptr);
+    if (!im.device) throw std::runtime_error("Occluders: rtcNewDevice failed (error " +
+                                             std::to_string(static_cast<int>(rtcGetDeviceError(nullptr))) + ")");
+    rtcSetDeviceErrorFunction(im.device, &Impl::on_error, &im);
+    im.packets8 = rtcGetDeviceProperty(im.device, RTC_DEVICE_PROPERTY_NATIVE_RAY8_SUPPORTED) != 0;
+
+    im.scene = rtcNewScene(im.device);
+    im.raise_if_failed("rtcNewScene");
+    rtcSetSceneBuildQuality(im.scene, RTC_BUILD_QUALITY_MEDIUM);
+
+    RTCGeometry geom = rtcNewGeometry(im.device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    // Embree reads vertex buffers with 16-byte loads: the buffer it allocates is padded.
+    auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                                           3 * sizeof(float), vertex_count));
+    auto* ib = static_cast<std::uint32_t*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                                                   3 * sizeof(std::uint32_t), triangle_count));
+    if (!vb || !ib) {
+        rtcReleaseGeometry(geom);
+        im.raise_if_failed("rtcSetNewGeometryBuffer");
+        throw std::runtime_error("Occluders: Embree could not allocate geometry buffers");
+    }
+    std::memcpy(vb, positions, 3 * sizeof(float) * vertex_count);
+    std::memcpy(ib, triangles, 3 * sizeof(std::uint32_t) * triangle_count);
+    rtcCommitGeometry(geom);
+    rtcAttachGeometry(im.scene, geom);
+    rtcReleaseGeometry(geom);
+    rtcCommitScene(im.scene);
+    im.raise_if_failed("rtcCommitScene");
+}
+
+Occluders::~Occluders() = default;
+
+bool Occluders::occluded(const float origin[3], const float direction[3], float t_near, float t_far) const {
+    if (!(t_far > t_near)) return false;
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    RTCRay ray;
+    ray.org_x = origin[0];
+    ray.org_y = origin[1];
+    ray.org_z = origin[2];
+    ray.dir_x = direction[0];
+    ray.dir_y = direction[1];
+    ray.dir_z = direction[2];
+    ray.tnear = t_near;
+    ray.tfar = t_far;
+    ray.time = 0.0f;
+    ray.mask = std::numeric_limits<unsigned>::max();
+    ray.id = 0;
+    ray.flags = 0;
+    rtcOccluded1(impl_->scene, &context, &ray);
+    return ray.tfar < 0.0f;  // Embree sets tfar to -inf on a hit
+}
+
+void Occluders::occluded_batch(std::size_t n, const float* origins, const float* directions, const float* t_near,
+                               const float* t_far, std::uint8_t* out) const {
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    std::size_t i = 0;
+    if (impl_->packets8) {
+        alignas(32) RTCRay8 rays;
+        alignas(32) int valid[8];
+        for (; i + 8 <= n; i += 8) {
+            for (int k = 0; k < 8; ++k) {
+                std::size_t r = i + k;
+                rays.org_x[k] = origins[3 * r];
+                rays.org_y[k] = origins[3 * r + 1];
+                rays.org_z[k] = origins[3 * r + 2];
+                rays.dir_x[k] = directions[3 * r];
+                rays.dir_y[k] = directions[3 * r + 1];
+                rays.dir_z[k] = directions[3 * r + 2];
+                rays.tnear[k] = t_near[r];
+                rays.tfar[k] = t_far[r];
+                rays.time[k] = 0.0f;
+                rays.mask[k] = std::numeric_limits<unsigned>::max();
+                rays.id[k] = static_cast<unsigned>(k);
+                rays.flags[k] = 0;
+                valid[k] = t_far[r] > t_near[r] ? -1 : 0;
+            }
+            rtcOccluded8(valid, impl_->scene, &context, &rays);
+            for (int k = 0; k < 8; ++k) out[i + k] = valid[k] && rays.tfar[k] < 0.0f;
+        }
+    }
+    for (; i < n; ++i) out[i] = occluded(origins + 3 * i, directions + 3 * i, t_near[i], t_far[i]);
+}
+
+}  // namespace facekeep

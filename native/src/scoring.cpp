@@ -1,0 +1,177 @@
+// Radial scoring of projected vertices with an exact visibility test.
+//
+// Based on: Henriksson 2015 §3.5 (vertices inside the circle inscribed in a
+// detection box gain 1 - d/r; visibility by an offset depth test), with the
+// depth map replaced by Embree occlusion rays against every rendered surface.
+// Data flow: boxes -> clipped circles; every vertex -> clip space -> pixel ->
+// gain; vertices with gain -> rays from the camera (packets) -> visible ones
+// accumulate.
+#include "facekeep/scoring.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "check.h"
+
+namespace facekeep {
+namespace {
+
+struct Circle {
+    float cx, cy, r, weight;
+};
+
+// Row-major 4x4 inverse by cofactors in double; returns false when singular.
+bool invert4(const float m[16], double out[16]) {
+    double a[16];
+    for (int i = 0; i < 16; ++i) a[i] = m[i];
+    double inv[16];
+    inv[0] = a[5] * a[10] * a[15] - a[5] * a[11] * a[14] - a[9] * a[6] * a[15] + a[9] * a[7] * a[14] +
+             a[13] * a[6] * a[11] - a[13] * a[7] * a[10];
+    inv[4] = -a[4] * a[10] * a[15] + a[4] * a[11] * a[14] + a[8] * a[6] * a[15] - a[8] * a[7] * a[14] -
+             a[12] * a[6] * a[11] + a[12] * a[7] * a[10];
+    inv[8] = a[4] * a[9] * a[15] - a[4] * a[11] * a[13] - a[8] * a[5] * a[15] + a[8] * a[7] * a[13] +
+             a[12] * a[5] * a[11] - a[12] * a[7] * a[9];
+    inv[12] = -a[4] * a[9] * a[14] + a[4] * a[10] * a[13] + a[8] * a[5] * a[14] - a[8] * a[6] * a[13] -
+              a[12] * a[5] * a[10] + a[12] * a[6] * a[9];
+    inv[1] = -a[1] * a[10] * a[15] + a[1] * a[11] * a[14] + a[9] * a[2] * a[15] - a[9] * a[3] * a[14] -
+             a[13] * a[2] * a[11] + a[13] * a[3] * a[10];
+    inv[5] = a[0] * a[10] * a[15] - a[0] * a[11] * a[14] - a[8] * a[2] * a[15] + a[8] * a[3] * a[14] +
+             a[12] * a[2] * a[11] - a[12] * a[3] * a[10];
+    inv[9] = -a[0] * a[9] * a[15] + a[0] * a[11] * a[13] + a[8] * a[1] * a[15] - a[8] * a[3] * a[13] -
+             a[12] * a[1] * a[11] + a[12] * a[3] * a[9];
+    inv[13] = a[0] * a[9] * a[14] - a[0] * a[10] * a[13] - a[8] * a[1] * a[14] + a[8] * a[2] * a[13] +
+              a[12] * a[1] * a[10] - a[12] * a[2] * a[9];
+    inv[2] = a[1] * a[6] * a[15] - a[1] * a[7] * a[14] - a[5] * a[2] * a[15] + a[5] * a[3] * a[14] +
+             a[13] * a[2] * a[7] - a[13] * a[3] * a[6];
+    inv[6] = -a[0] * a[6] * a[15] + a[0] * a[7] * a[14] + a[4] * a[2] * a[15] - a[4] * a[3] * a[14] -
+             a[12] * a[2] * a[7] + a[12] * a[3] * a[6];
+    inv[10] = a[0] * a[5] * a[15] - a[0] * a[7] * a[13] - a[4] * a[1] * a[15] + a[4] * a[3] * a[13] +
+              a[12] * a[1] * a[7] - a[12] * a[3] * a[5];
+    inv[14] = -a[0] * a[5] * a[14] + a[0] * a[6] * a[13] + a[4] * a[1] * a[14] - a[4] * a[2] * a[13] -
+              a[12] * a[1] * a[6] + a[12] * a[2] * a[5];
+    inv[3] = -a[1] * a[6] * a[11] + a[1] * a[7] * a[10] + a[5] * a[2] * a[11] - a[5] * a[3] * a[10] -
+             a[9] * a[2] * a[7] + a[9] * a[3] * a[6];
+    inv[7] = a[0] * a[6] * a[11] - a[0] * a[7] * a[10] - a[4] * a[2] * a[11] + a[4] * a[3] * a[10] +
+             a[8] * a[2] * a[7] - a[8] * a[3] * a[6];
+    inv[11] = -a[0] * a[5] * a[11] + a[0] * a[7] * a[9] + a[4] * a[1] * a[11] - a[4] * a[3] * a[9] -
+              a[8] * a[1] * a[7] + a[8] * a[3] * a[5];
+    inv[15] = a[0] * a[5] * a[10] - a[0] * a[6] * a[9] - a[4] * a[1] * a[10] + a[4] * a[2] * a[9] +
+              a[8] * a[1] * a[6] - a[8] * a[2] * a[5];
+    double det = a[0] * inv[0] + a[1] * inv[4] + a[2] * inv[8] + a[3] * inv[12];
+    double scale = 0.0;
+    for (double v : a) scale = std::max(scale, std::fabs(v));
+    if (!std::isfinite(det) || scale == 0.0 || std::fabs(det) <= 1e-12 * std::pow(scale, 4)) return false;
+    for (int i = 0; i < 16; ++i) out[i] = inv[i] / det;
+    return true;
+}
+
+}  // namespace
+
+std::size_t score_view(const Mesh& mesh, const Occluders& occluders, const float view[16],
+                       const float projection[16], int width, int height, const float* rects,
+                       std::size_t rect_count, int rect_columns, float* scores, float depth_tolerance) {
+    using detail::fail;
+    detail::require_finite("view", view, 16, 4);
+    detail::require_finite("projection", projection, 16, 4);
+    if (width < 1 || height < 1) fail("width and height must be >= 1 pixel, got ", width, "x", height);
+    if (rect_columns != 4 && rect_columns != 5) fail("rects must have 4 or 5 columns, got ", rect_columns);
+    detail::require_finite("rects", rects, rect_count * rect_columns, rect_columns);
+    if (std::isnan(depth_tolerance)) fail("depth_tolerance is NaN");
+    double view_inv[16], proj_inv[16];
+    if (!invert4(view, view_inv)) fail("view is singular: it must be an invertible world -> camera matrix");
+    if (!invert4(projection, proj_inv)) fail("projection is singular");
+    const float tol = depth_tolerance < 0.0f ? 1e-3f * mesh.diagonal() : depth_tolerance;
+
+    // boxes -> circles inscribed in the clipped boxes
+    std::vector<Circle> circles;
+    for (std::size_t i = 0; i < rect_count; ++i) {
+        const float* r = rects + i * rect_columns;
+        float weight = rect_columns == 5 ? r[4] : 1.0f;
+        float x0 = std::max(0.0f, r[0]), y0 = std::max(0.0f, r[1]);
+        float x1 = std::min<float>(static_cast<float>(width), r[0] + r[2]);
+        float y1 = std::min<float>(static_cast<float>(height), r[1] + r[3]);
+        if (x1 <= x0 || y1 <= y0 || weight <= 0.0f) continue;
+        circles.push_back({0.5f * (x0 + x1), 0.5f * (y0 + y1), 0.5f * std::min(x1 - x0, y1 - y0), weight});
+    }
+    if (circles.empty()) return 0;
+
+    const std::size_t n = mesh.vertex_count();
+    const float* p = mesh.positions().data();
+    const bool ortho = projection[12] == 0.0f && projection[13] == 0.0f && projection[14] == 0.0f;
+    const double cam[3] = {view_inv[3] / view_inv[15], view_inv[7] / view_inv[15], view_inv[11] / view_inv[15]};
+
+    // project every vertex; keep those that fall in a circle
+    const float fw = static_cast<float>(width), fh = static_cast<float>(height);
+    std::vector<float> gain(n, 0.0f);
+    const long long nn = static_cast<long long>(n);
+#pragma omp parallel for schedule(static)
+    for (long long v = 0; v < nn; ++v) {
+        const float x = p[3 * v], y = p[3 * v + 1], z = p[3 * v + 2];
+        float c[4];
+        for (int k = 0; k < 4; ++k) c[k] = view[4 * k] * x + view[4 * k + 1] * y + view[4 * k + 2] * z + view[4 * k + 3];
+        float q[4];
+        for (int k = 0; k < 4; ++k)
+            q[k] = projection[4 * k] * c[0] + projection[4 * k + 1] * c[1] + projection[4 * k + 2] * c[2] +
+                   projection[4 * k + 3] * c[3];
+        if (!(q[3] > 0.0f)) continue;
+        const float nz = q[2] / q[3];
+        if (nz < -1.0f || nz > 1.0f) continue;
+        const float px = (q[0] / q[3] + 1.0f) * 0.5f * fw, py = (1.0f - q[1] / q[3]) * 0.5f * fh;
+        float g = 0.0f;
+        for (const Circle& ci : circles) {
+            float dx = px - ci.cx, dy = py - ci.cy;
+            float d2 = dx * dx + dy * dy;
+            if (d2 < ci.r * ci.r) g += (1.0f - std::sqrt(d2) / ci.r) * ci.weight;
+        }
+        gain[v] = g;
+    }
+
+    std::vector<std::uint32_t> candidates;
+    for (std::size_t v = 0; v < n; ++v)
+        if (gain[v] > 0.0f) candidates.push_back(static_cast<std::uint32_t>(v));
+
+    // segments from the camera to each candidate, tested in packets
+    const long long m = static_cast<long long>(candidates.size());
+    constexpr long long kChunk = 256;
+    std::size_t gained = 0;
+#pragma omp parallel for schedule(dynamic) reduction(+ : gained)
+    for (long long begin = 0; begin < m; begin += kChunk) {
+        const long long count = std::min(kChunk, m - begin);
+        float org[3 * kChunk], dir[3 * kChunk], tn[kChunk], tf[kChunk];
+        std::uint8_t hit[kChunk];
+        for (long long k = 0; k < count; ++k) {
+            const std::uint32_t v = candidates[begin + k];
+            const double x = p[3 * v], y = p[3 * v + 1], z = p[3 * v + 2];
+            double o[3];
+            if (ortho) {
+                // the point on the camera plane (camera z = 0) straight behind the vertex
+                double cx = view[0] * x + view[1] * y + view[2] * z + view[3];
+                double cy = view[4] * x + view[5] * y + view[6] * z + view[7];
+                for (int a = 0; a < 3; ++a) o[a] = view_inv[4 * a] * cx + view_inv[4 * a + 1] * cy + view_inv[4 * a + 3];
+            } else {
+                o[0] = cam[0];
+                o[1] = cam[1];
+                o[2] = cam[2];
+            }
+            const double d[3] = {x - o[0], y - o[1], z - o[2]};
+            const double dist = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+            for (int a = 0; a < 3; ++a) {
+                org[3 * k + a] = static_cast<float>(o[a]);
+                dir[3 * k + a] = static_cast<float>(d[a]);
+            }
+            tn[k] = 0.0f;
+            tf[k] = dist > 0.0 ? static_cast<float>((dist - tol) / dist) : 0.0f;
+        }
+        occluders.occluded_batch(static_cast<std::size_t>(count), org, dir, tn, tf, hit);
+        for (long long k = 0; k < count; ++k) {
+            if (hit[k]) continue;
+            const std::uint32_t v = candidates[begin + k];
+            scores[v] += gain[v];
+            ++gained;
+        }
+    }
+    return gained;
+}
+
+}  // namespace facekeep

@@ -1,0 +1,59 @@
+// Normalised importance, Simplygon-style decimation weights, Laplacian smoothing.
+//
+// Based on: Henriksson 2015 §3.6.4 (weight = 1 + A * d / d_max) and umbrella-
+// operator Laplacian smoothing (Taubin 1995, first pass only).
+// Data flow: scores -> d_max -> mapped weights; smoothing: vertices -> nodes
+// -> Jacobi iterations over the one-ring -> vertices.
+#include "facekeep/weights.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "check.h"
+
+namespace facekeep {
+namespace {
+
+float max_score(const float* scores, std::size_t n) {
+    detail::require_finite("scores", scores, n, 1);
+    float m = 0.0f;
+    for (std::size_t i = 0; i < n; ++i) m = std::max(m, scores[i]);
+    return m;
+}
+
+}  // namespace
+
+void decimation_weights(const float* scores, std::size_t n, float importance, float* out) {
+    if (!std::isfinite(importance) || importance < 0.0f)
+        detail::fail("importance must be a finite value >= 0, got ", importance);
+    const float m = max_score(scores, n);
+    for (std::size_t i = 0; i < n; ++i) out[i] = m > 0.0f ? 1.0f + importance * std::max(0.0f, scores[i]) / m : 1.0f;
+}
+
+void importance_weights(const float* scores, std::size_t n, float* out) {
+    const float m = max_score(scores, n);
+    for (std::size_t i = 0; i < n; ++i) out[i] = m > 0.0f ? std::clamp(scores[i] / m, 0.0f, 1.0f) : 0.0f;
+}
+
+void smooth(const Mesh& mesh, const float* values, float* out, int iterations, float factor) {
+    if (iterations < 0) detail::fail("iterations must be >= 0, got ", iterations);
+    if (!(factor >= 0.0f && factor <= 1.0f)) detail::fail("factor must be in [0, 1], got ", factor);
+    detail::require_finite("values", values, mesh.vertex_count(), 1);
+    const auto& off = mesh.node_offsets();
+    const auto& adj = mesh.node_adjacency();
+    std::vector<float> cur = gather_nodes(mesh, values), prev;
+    for (int it = 0; it < iterations; ++it) {
+        prev = cur;
+        for (std::size_t n = 0; n < cur.size(); ++n) {
+            const std::uint32_t b = off[n], e = off[n + 1];
+            if (b == e) continue;
+            double sum = 0.0;
+            for (std::uint32_t k = b; k < e; ++k) sum += prev[adj[k]];
+            cur[n] = static_cast<float>((1.0 - factor) * prev[n] + factor * sum / (e - b));
+        }
+    }
+    scatter_nodes(mesh, cur, out);
+}
+
+}  // namespace facekeep

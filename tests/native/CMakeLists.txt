@@ -1,0 +1,16 @@
+find_package(GTest REQUIRED)
+add_executable(facekeep_tests
+  test_mesh.cpp
+  test_sampling.cpp
+  test_occluders.cpp
+  test_scoring.cpp
+  test_morphology.cpp
+  test_groups.cpp
+  test_weights.cpp
+  test_detector.cpp)
+target_link_libraries(facekeep_tests PRIVATE facekeep_core GTest::gtest GTest::gtest_main)
+target_compile_definitions(facekeep_tests PRIVATE
+  FACEKEEP_FIXTURES="${PROJECT_SOURCE_DIR}/tests/fixtures"
+  FACEKEEP_CASCADES="/usr/share/opencv4")
+include(GoogleTest)
+gtest_discover_tests(facekeep_tests)
