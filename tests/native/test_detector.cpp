@@ -1,1 +1,123 @@
 #include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <stdexcept>
+
+#include "facekeep/detector.h"
+
+using namespace facekeep;
+
+namespace {
+const std::string kAlt2 = std::string(FACEKEEP_CASCADES) + "/haarcascades/haarcascade_frontalface_alt2.xml";
+const std::string kLbp = std::string(FACEKEEP_CASCADES) + "/lbpcascades/lbpcascade_frontalface_improved.xml";
+
+// makehuman_face_512.bmp: the MakeHuman body (Debian's assimp-testmodels, CC0)
+// rendered by tests/fixtures/make_face_fixture.py, head from the front. Checked by
+// eye: eyes at y ~ 255, mouth at y ~ 325, chin at ~ 360, face x ~ 200..315.
+cv::Mat fixture_rgb() {
+    cv::Mat bgr = cv::imread(std::string(FACEKEEP_FIXTURES) + "/makehuman_face_512.bmp", cv::IMREAD_COLOR);
+    cv::Mat rgb;
+    if (!bgr.empty()) cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+    return rgb;
+}
+ImageView view_of(const cv::Mat& m) {
+    ImageView v;
+    v.data = m.data;
+    v.width = m.cols;
+    v.height = m.rows;
+    v.channels = m.channels();
+    v.type = m.depth() == CV_32F ? PixelType::Float32 : PixelType::UInt8;
+    v.row_stride = m.step1();
+    return v;
+}
+bool on_face(const Box& b, float cx_expected = 257.0f, float cy_expected = 290.0f) {
+    const float cx = b.x + b.w / 2, cy = b.y + b.h / 2;
+    return std::fabs(cx - cx_expected) < 40 && std::fabs(cy - cy_expected) < 45 && b.w > 60 && b.w < 200;
+}
+}  // namespace
+
+TEST(FaceDetector, FindsTheRenderedFace) {
+    cv::Mat rgb = fixture_rgb();
+    ASSERT_FALSE(rgb.empty()) << "fixture missing";
+    FaceDetector det({kAlt2, kLbp});
+    auto boxes = det.detect(view_of(rgb));
+    ASSERT_FALSE(boxes.empty());
+    bool alt2 = false, lbp = false;
+    for (const Box& b : boxes) {
+        EXPECT_TRUE(on_face(b)) << "box off the face: " << b.x << " " << b.y << " " << b.w << " " << b.h;
+        EXPECT_GE(b.confidence, 3.0f);  // neighbours >= min_neighbors
+        alt2 |= b.cascade == 0;
+        lbp |= b.cascade == 1;
+    }
+    EXPECT_TRUE(alt2);
+    EXPECT_TRUE(lbp);
+}
+
+TEST(FaceDetector, AcceptsGrayFloatAndDownsampling) {
+    cv::Mat rgb = fixture_rgb();
+    ASSERT_FALSE(rgb.empty());
+    cv::Mat gray, grayf;
+    cv::cvtColor(rgb, gray, cv::COLOR_RGB2GRAY);
+    gray.convertTo(grayf, CV_32F, 1.0 / 255.0);
+    DetectorOptions o;
+    o.max_side = 256;
+    FaceDetector det({kAlt2}, o);
+    auto boxes = det.detect(view_of(grayf));
+    ASSERT_FALSE(boxes.empty());
+    for (const Box& b : boxes) EXPECT_TRUE(on_face(b)) << b.x << " " << b.y << " " << b.w << " " << b.h;
+}
+
+// The face turned 30 degrees in the image plane is found by searching at -30 degrees,
+// and the box comes back around the turned face's centre.
+TEST(FaceDetector, RotatedSearchMapsBoxesBack) {
+    cv::Mat rgb = fixture_rgb();
+    ASSERT_FALSE(rgb.empty());
+    cv::Mat rot = cv::getRotationMatrix2D(cv::Point2f(256, 256), 30.0, 1.0), turned;
+    cv::warpAffine(rgb, turned, rot, rgb.size());
+    const double fx = 257, fy = 290;
+    const float ex = static_cast<float>(rot.at<double>(0, 0) * fx + rot.at<double>(0, 1) * fy + rot.at<double>(0, 2));
+    const float ey = static_cast<float>(rot.at<double>(1, 0) * fx + rot.at<double>(1, 1) * fy + rot.at<double>(1, 2));
+    FaceDetector det({kAlt2, kLbp});
+    auto boxes = det.detect(view_of(turned), {-30.0f});
+    int found = 0;
+    for (const Box& b : boxes)
+        if (b.angle == -30.0f) {
+            ++found;
+            EXPECT_TRUE(on_face(b, ex, ey)) << b.x << " " << b.y << " " << b.w << " " << b.h;
+        }
+    EXPECT_GT(found, 0);
+}
+
+TEST(FaceDetector, NoFaceInAnEmptyImage) {
+    cv::Mat black(256, 256, CV_8UC1, cv::Scalar(0));
+    FaceDetector det({kAlt2, kLbp});
+    EXPECT_TRUE(det.detect(view_of(black)).empty());
+}
+
+TEST(FaceDetector, BadCascadesAndImagesThrow) {
+    try {
+        FaceDetector det({"/nonexistent/cascade.xml"});
+        FAIL();
+    } catch (const std::invalid_argument& e) {
+        EXPECT_NE(std::string(e.what()).find("/nonexistent/cascade.xml"), std::string::npos);
+    }
+    const std::string junk = testing::TempDir() + "facekeep_junk_cascade.xml";
+    std::ofstream(junk) << "<?xml version=\"1.0\"?><opencv_storage><nothing/></opencv_storage>";
+    EXPECT_THROW(FaceDetector({junk}), std::invalid_argument);
+    std::remove(junk.c_str());
+    EXPECT_THROW(FaceDetector({}), std::invalid_argument);
+    DetectorOptions bad;
+    bad.scale_factor = 1.0;
+    EXPECT_THROW(FaceDetector({kAlt2}, bad), std::invalid_argument);
+
+    FaceDetector det({kAlt2});
+    ImageView empty;
+    EXPECT_THROW(det.detect(empty), std::invalid_argument);
+    cv::Mat two(8, 8, CV_8UC2, cv::Scalar(0));
+    EXPECT_THROW(det.detect(view_of(two)), std::invalid_argument);
+}
