@@ -52,7 +52,11 @@ if(FACEKEEP_BUILD_BENCH)
   find_package(benchmark QUIET)
   if(benchmark_FOUND)
     add_executable(facekeep_bench bench/bench_core.cpp)
-    target_link_libraries(facekeep_bench PRIVATE facekeep_core benchmark::benchmark)
+    find_package(OpenCV 4 REQUIRED COMPONENTS imgcodecs)
+    target_link_libraries(facekeep_bench PRIVATE facekeep_core opencv_imgcodecs benchmark::benchmark)
+    target_compile_definitions(facekeep_bench PRIVATE
+      FACEKEEP_FIXTURES="${PROJECT_SOURCE_DIR}/tests/fixtures"
+      FACEKEEP_CASCADES="/usr/share/opencv4")
   else()
     message(STATUS "FaceKeep: Google Benchmark not found, benchmarks are not built")
   endif()

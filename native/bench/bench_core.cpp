@@ -1,1 +1,200 @@
-int main(){}
+// Benchmarks of the native stages at 10k, 100k and 1M vertices (not pass/fail).
+//
+// Scene: a UV sphere of radius 1 (about 2 triangles per vertex) seen from the
+// front by a 40 degree perspective camera at distance 3, 512 x 512 pixels, with
+// one face box covering 10 % of the image centred on the sphere.
+// Run:  build/native/facekeep_bench                  (all benchmarks)
+//       build/native/facekeep_bench --peak-rss 1000000 (peak memory of the 1M pipeline)
+#include <benchmark/benchmark.h>
+#include <sys/resource.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "facekeep/facekeep.h"
+
+using namespace facekeep;
+
+namespace {
+
+struct Sphere {
+    std::vector<float> positions;
+    std::vector<std::uint32_t> triangles;
+    std::size_t vertices() const { return positions.size() / 3; }
+    std::size_t tris() const { return triangles.size() / 3; }
+};
+
+// About n vertices: rings x segments with rings ~ segments / 2, poles shared.
+Sphere make_sphere(std::size_t n) {
+    const int seg = static_cast<int>(std::lround(std::sqrt(2.0 * static_cast<double>(n))));
+    const int rings = std::max(2, static_cast<int>(n / seg));
+    Sphere s;
+    s.positions = {0, 0, -1};
+    for (int i = 1; i < rings; ++i) {
+        double th = M_PI * i / rings - M_PI / 2;
+        for (int j = 0; j < seg; ++j) {
+            double ph = 2 * M_PI * j / seg;
+            s.positions.push_back(static_cast<float>(std::cos(th) * std::cos(ph)));
+            s.positions.push_back(static_cast<float>(std::cos(th) * std::sin(ph)));
+            s.positions.push_back(static_cast<float>(std::sin(th)));
+        }
+    }
+    s.positions.insert(s.positions.end(), {0, 0, 1});
+    const auto top = static_cast<std::uint32_t>(s.vertices() - 1);
+    auto ring = [&](int i, int j) { return static_cast<std::uint32_t>(1 + i * seg + (j % seg)); };
+    for (int j = 0; j < seg; ++j) s.triangles.insert(s.triangles.end(), {0, ring(0, j + 1), ring(0, j)});
+    for (int i = 0; i + 2 < rings; ++i)
+        for (int j = 0; j < seg; ++j)
+            s.triangles.insert(s.triangles.end(), {ring(i, j), ring(i, j + 1), ring(i + 1, j + 1), ring(i, j),
+                                                   ring(i + 1, j + 1), ring(i + 1, j)});
+    for (int j = 0; j < seg; ++j) s.triangles.insert(s.triangles.end(), {top, ring(rings - 2, j), ring(rings - 2, j + 1)});
+    return s;
+}
+
+// camera at (0, -3, 0) looking at the origin, +Z up: world -> camera
+const float kView[16] = {1, 0, 0, 0, 0, 0, 1, 0, 0, -1, 0, -3, 0, 0, 0, 1};
+std::array<float, 16> projection() {
+    const float t = 1.0f / std::tan(20.0f * static_cast<float>(M_PI) / 180.0f), n = 0.1f, f = 100.0f;
+    return {t, 0, 0, 0, 0, t, 0, 0, 0, 0, -(f + n) / (f - n), -2 * f * n / (f - n), 0, 0, -1, 0};
+}
+const int kSize = 512;
+// 10 % of the image area, centred
+const float kSide = std::sqrt(0.1f) * kSize;
+const float kRect[4] = {(kSize - kSide) / 2, (kSize - kSide) / 2, kSide, kSide};
+
+struct World {
+    Sphere sphere;
+    std::unique_ptr<Mesh> mesh;
+    std::unique_ptr<Occluders> occ;
+    std::vector<float> scores;
+};
+
+World& world(std::size_t n) {
+    static std::map<std::size_t, std::unique_ptr<World>> cache;
+    auto& w = cache[n];
+    if (!w) {
+        w = std::make_unique<World>();
+        w->sphere = make_sphere(n);
+        w->mesh = std::make_unique<Mesh>(w->sphere.positions.data(), w->sphere.vertices(), w->sphere.triangles.data(),
+                                         w->sphere.tris());
+        w->occ = std::make_unique<Occluders>(w->sphere.positions.data(), w->sphere.vertices(),
+                                             w->sphere.triangles.data(), w->sphere.tris());
+        w->scores.assign(w->sphere.vertices(), 0.0f);
+        auto p = projection();
+        score_view(*w->mesh, *w->occ, kView, p.data(), kSize, kSize, kRect, 1, 4, w->scores.data());
+    }
+    return *w;
+}
+
+void set_counters(benchmark::State& state, const World& w) {
+    state.counters["vertices"] = static_cast<double>(w.sphere.vertices());
+    state.counters["triangles"] = static_cast<double>(w.sphere.tris());
+    state.SetComplexityN(static_cast<benchmark::IterationCount>(w.sphere.vertices()));
+}
+
+void BM_MeshBuild(benchmark::State& state) {
+    World& w = world(static_cast<std::size_t>(state.range(0)));
+    for (auto _ : state) {
+        Mesh m(w.sphere.positions.data(), w.sphere.vertices(), w.sphere.triangles.data(), w.sphere.tris());
+        benchmark::DoNotOptimize(m.node_count());
+    }
+    set_counters(state, w);
+}
+
+void BM_OccludersBuild(benchmark::State& state) {
+    World& w = world(static_cast<std::size_t>(state.range(0)));
+    for (auto _ : state) {
+        Occluders o(w.sphere.positions.data(), w.sphere.vertices(), w.sphere.triangles.data(), w.sphere.tris());
+        benchmark::DoNotOptimize(o.triangle_count());
+    }
+    set_counters(state, w);
+}
+
+void BM_ScoreView(benchmark::State& state) {
+    World& w = world(static_cast<std::size_t>(state.range(0)));
+    auto p = projection();
+    std::vector<float> scores(w.sphere.vertices(), 0.0f);
+    std::size_t gained = 0;
+    for (auto _ : state) gained = score_view(*w.mesh, *w.occ, kView, p.data(), kSize, kSize, kRect, 1, 4, scores.data());
+    set_counters(state, w);
+    state.counters["gained"] = static_cast<double>(gained);
+}
+
+// close(1) + label_groups + filter_groups + smooth(3), the add-on's post-processing
+void BM_PostProcess(benchmark::State& state) {
+    World& w = world(static_cast<std::size_t>(state.range(0)));
+    const std::size_t n = w.sphere.vertices();
+    std::vector<float> a(n), b(n);
+    std::vector<std::int32_t> labels(n);
+    for (auto _ : state) {
+        close(*w.mesh, w.scores.data(), a.data(), 1);
+        label_groups(*w.mesh, a.data(), labels.data());
+        FilterInfo info = filter_groups(*w.mesh, a.data(), {0, 0, 1}, 0.1f, b.data());
+        smooth(*w.mesh, b.data(), a.data(), 3, 0.5f);
+        benchmark::DoNotOptimize(info.group_count);
+    }
+    set_counters(state, w);
+}
+
+void BM_Detect3Cascades(benchmark::State& state) {
+    const std::string root = FACEKEEP_CASCADES;
+    FaceDetector det({root + "/haarcascades/haarcascade_frontalface_alt2.xml",
+                      root + "/haarcascades/haarcascade_frontalface_default.xml",
+                      root + "/lbpcascades/lbpcascade_frontalface_improved.xml"});
+    cv::Mat bgr = cv::imread(std::string(FACEKEEP_FIXTURES) + "/makehuman_face_512.bmp"), rgb;
+    if (bgr.empty()) {
+        state.SkipWithError("fixture image missing");
+        return;
+    }
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+    ImageView v{rgb.data, rgb.cols, rgb.rows, 3, PixelType::UInt8, rgb.step1()};
+    std::size_t boxes = 0;
+    for (auto _ : state) boxes = det.detect(v).size();
+    state.counters["boxes"] = static_cast<double>(boxes);
+}
+
+long peak_rss_kb() {
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    return u.ru_maxrss;
+}
+
+int run_peak_rss(std::size_t n) {
+    const long base = peak_rss_kb();
+    World& w = world(n);  // sphere, Mesh, Occluders, one score_view
+    std::vector<float> a(w.sphere.vertices()), b(w.sphere.vertices());
+    close(*w.mesh, w.scores.data(), a.data(), 1);
+    FilterInfo info = filter_groups(*w.mesh, a.data(), {0, 0, 1}, 0.1f, b.data());
+    smooth(*w.mesh, b.data(), a.data(), 3, 0.5f);
+    std::printf("peak RSS for %zu vertices / %zu triangles (input arrays, Mesh, Occluders, scoring, "
+                "post-processing): %.1f MB (process start: %.1f MB), %d groups\n",
+                w.sphere.vertices(), w.sphere.tris(), static_cast<double>(peak_rss_kb()) / 1024.0,
+                static_cast<double>(base) / 1024.0, info.group_count);
+    return 0;
+}
+
+}  // namespace
+
+BENCHMARK(BM_MeshBuild)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->Complexity();
+BENCHMARK(BM_OccludersBuild)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->Complexity();
+BENCHMARK(BM_ScoreView)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->Complexity();
+BENCHMARK(BM_PostProcess)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->Complexity();
+BENCHMARK(BM_Detect3Cascades)->Unit(benchmark::kMillisecond);
+
+int main(int argc, char** argv) {
+    for (int i = 1; i + 1 < argc; ++i)
+        if (std::strcmp(argv[i], "--peak-rss") == 0) return run_peak_rss(std::stoul(argv[i + 1]));
+    benchmark::Initialize(&argc, argv);
+    if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+    benchmark::RunSpecifiedBenchmarks();
+    benchmark::Shutdown();
+    return 0;
+}

@@ -283,16 +283,18 @@ Dynamic sampling (thesis §3.2) by octahedron subdivision: level 0 is the 6
 octahedron vertices (front, side, back, other side, up, down); level k >= 1
 returns only the normalised edge midpoints new at that level (12, 48, 192 ...).)doc");
 
-    py::class_<FaceDetector>(m, "FaceDetector", R"doc(FaceDetector(cascade_files, scale_factor=1.1, min_neighbors=3, min_size=0, max_size=0, equalize=True, max_side=0, confidence='neighbors')
+    py::class_<FaceDetector>(m, "FaceDetector", R"doc(FaceDetector(cascade_files, scale_factor=1.1, min_neighbors=3, min_size=0, max_size=0, equalize=True, max_side=0, confidence='neighbors', crop=True)
 
 OpenCV cascade face detection (Haar or LBP XML files, all run on every image).
 min_size / max_size: box side limits in input pixels (0 = cascade window / none).
 max_side: down-sample images whose longer side exceeds it (0 = never); boxes are
 scaled back. confidence: 'neighbors' (raw detections merged into the box),
-'level_weight' (OpenCV's last-stage weight) or 'none' (1). A cascade file that
+'level_weight' (OpenCV's last-stage weight) or 'none' (1). crop: when the four
+corners show one flat background, search only the bounding box of the pixels
+that differ from it (renders have a flat world colour). A cascade file that
 is missing or does not load raises ValueError naming it.)doc")
         .def(py::init([](std::vector<std::string> files, double scale_factor, int min_neighbors, int min_size,
-                         int max_size, bool equalize, int max_side, const std::string& confidence) {
+                         int max_size, bool equalize, int max_side, const std::string& confidence, bool crop) {
                  DetectorOptions o;
                  o.scale_factor = scale_factor;
                  o.min_neighbors = min_neighbors;
@@ -301,12 +303,13 @@ is missing or does not load raises ValueError naming it.)doc")
                  o.equalize = equalize;
                  o.max_side = max_side;
                  o.confidence = confidence_from(confidence);
+                 o.crop = crop;
                  py::gil_scoped_release release;
                  return new FaceDetector(files, o);
              }),
              py::arg("cascade_files"), py::arg("scale_factor") = 1.1, py::arg("min_neighbors") = 3,
              py::arg("min_size") = 0, py::arg("max_size") = 0, py::arg("equalize") = true, py::arg("max_side") = 0,
-             py::arg("confidence") = "neighbors")
+             py::arg("confidence") = "neighbors", py::arg("crop") = true)
         .def_property_readonly("cascade_files", &FaceDetector::cascade_files)
         .def(
             "detect",

@@ -79,6 +79,36 @@ cv::Mat to_gray8(const ImageView& im) {
     return out;
 }
 
+// The bounding box (with a margin) of the pixels that differ from the
+// background, when the four corners agree on one flat background value; the
+// whole image otherwise. An empty rectangle when nothing differs.
+cv::Rect foreground(const cv::Mat& gray) {
+    const int w = gray.cols, h = gray.rows;
+    const int c[4] = {gray.at<std::uint8_t>(0, 0), gray.at<std::uint8_t>(0, w - 1), gray.at<std::uint8_t>(h - 1, 0),
+                      gray.at<std::uint8_t>(h - 1, w - 1)};
+    const int bg = c[0];
+    for (int v : c)
+        if (std::abs(v - bg) > 2) return {0, 0, w, h};
+    int x0 = w, y0 = h, x1 = -1, y1 = -1;
+    for (int y = 0; y < h; ++y) {
+        const std::uint8_t* row = gray.ptr<std::uint8_t>(y);
+        for (int x = 0; x < w; ++x)
+            if (std::abs(row[x] - bg) > 2) {
+                x0 = std::min(x0, x);
+                x1 = std::max(x1, x);
+                y0 = std::min(y0, y);
+                y1 = std::max(y1, y);
+            }
+    }
+    if (x1 < 0) return {};
+    const int margin = 4 + std::max(x1 - x0, y1 - y0) / 20;
+    x0 = std::max(0, x0 - margin);
+    y0 = std::max(0, y0 - margin);
+    x1 = std::min(w - 1, x1 + margin);
+    y1 = std::min(h - 1, y1 + margin);
+    return {x0, y0, x1 - x0 + 1, y1 - y0 + 1};
+}
+
 }  // namespace
 
 std::vector<Box> FaceDetector::detect(const ImageView& image, const std::vector<float>& rotations) const {
@@ -92,6 +122,14 @@ std::vector<Box> FaceDetector::detect(const ImageView& image, const std::vector<
     if (options_.max_side > 0 && longest > options_.max_side) {
         scale = static_cast<double>(options_.max_side) / longest;
         cv::resize(gray, gray, cv::Size(), scale, scale, cv::INTER_AREA);
+    }
+    // a flat background holds no face: search the character's part only
+    cv::Point2d offset(0, 0);
+    if (options_.crop) {
+        cv::Rect fg = foreground(gray);
+        if (fg.empty()) return {};
+        gray = gray(fg).clone();
+        offset = cv::Point2d(fg.x, fg.y);
     }
     if (options_.equalize) cv::equalizeHist(gray, gray);
     const int min_side = static_cast<int>(std::lround(options_.min_size * scale));
@@ -143,6 +181,8 @@ std::vector<Box> FaceDetector::detect(const ImageView& image, const std::vector<
                     cx = bx;
                     cy = by;
                 }
+                cx += offset.x;
+                cy += offset.y;
                 // back to input pixels, then clip to the image
                 double w = rects[i].width / scale, h = rects[i].height / scale;
                 double x0 = cx / scale - w * 0.5, y0 = cy / scale - h * 0.5;

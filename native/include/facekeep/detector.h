@@ -41,6 +41,7 @@ struct DetectorOptions {
     int max_size = 0;            // pixels of the input image; 0 = no limit
     bool equalize = true;        // histogram equalisation of the gray image
     int max_side = 0;            // down-sample so the longer side is at most this; 0 = never
+    bool crop = true;            // search only the part that differs from a flat background
     Confidence confidence = Confidence::Neighbors;
 };
 

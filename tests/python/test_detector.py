@@ -1,0 +1,96 @@
+import numpy as np
+import pytest
+
+from conftest import ALT2, LBP
+
+# The fixture's face, checked by eye: eyes at y ~ 255, mouth ~ 325, chin ~ 360.
+FACE_CENTRE = np.array([257.0, 290.0])
+
+
+def on_face(boxes, centre=FACE_CENTRE):
+    centres = boxes[:, :2] + boxes[:, 2:4] / 2
+    return (np.abs(centres - centre) < [40, 45]).all(axis=1) & (boxes[:, 2] > 60) & (boxes[:, 2] < 200)
+
+
+def test_real_render_face_is_found(fk, face_image):
+    det = fk.FaceDetector([ALT2, LBP])
+    boxes = det.detect(face_image)
+    assert boxes.dtype == np.float32 and boxes.shape[1] == 5
+    assert len(boxes) >= 2
+    assert on_face(boxes).all(), boxes
+    assert (boxes[:, 4] >= 3).all()  # neighbour counts >= min_neighbors
+    details = det.detect_details(face_image)
+    assert set(details["cascade"].tolist()) == {0, 1}
+    assert det.cascade_files == [ALT2, LBP]
+
+
+@pytest.mark.parametrize("convert", [
+    lambda im: im.mean(axis=2).astype(np.uint8),                      # gray
+    lambda im: np.dstack([im, np.full(im.shape[:2], 255, np.uint8)]),  # RGBA
+    lambda im: im.astype(np.float32) / 255.0,                         # float RGB
+    lambda im: (im.astype(np.float64) / 255.0)[:, :, :1],             # float64, 1 channel
+    lambda im: im[:, ::-1],                                           # not C-contiguous, mirrored
+])
+def test_image_layouts(fk, face_image, convert):
+    det = fk.FaceDetector([ALT2])
+    boxes = det.detect(convert(face_image))
+    assert len(boxes) >= 1
+    # the face is near the image's vertical midline, so a mirrored image has it there too
+    mirrored_centre = np.array([512 - FACE_CENTRE[0], FACE_CENTRE[1]])
+    assert on_face(boxes, FACE_CENTRE).all() and on_face(boxes, mirrored_centre).all(), boxes
+
+
+def test_downsampled_detection_scales_boxes_back(fk, face_image):
+    boxes = fk.FaceDetector([ALT2], max_side=256).detect(face_image)
+    assert len(boxes) >= 1 and on_face(boxes).all(), boxes
+
+
+def test_upside_down_image_finds_nothing_until_rotated(fk, face_image):
+    flipped = np.ascontiguousarray(face_image[::-1])  # Blender's bottom-row-first order
+    det = fk.FaceDetector([ALT2, LBP])
+    assert len(det.detect(flipped)) == 0
+    found = det.detect_details(flipped, rotations=[180])
+    assert len(found["boxes"]) > 0 and (found["angle"] == 180).all()
+    # the face of the flipped image is at y = 512 - 290
+    assert on_face(found["boxes"], np.array([FACE_CENTRE[0], 512 - FACE_CENTRE[1]])).all()
+
+
+def test_blank_image_has_no_face(fk):
+    det = fk.FaceDetector([ALT2, LBP])
+    assert det.detect(np.zeros((128, 128), np.uint8)).shape == (0, 5)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(cascade_files=["/no/such/cascade.xml"]), "/no/such/cascade.xml"),
+    (dict(cascade_files=[]), "cascade_files is empty"),
+    (dict(cascade_files=[ALT2], scale_factor=1.0), "scale_factor"),
+    (dict(cascade_files=[ALT2], min_neighbors=-1), "min_neighbors"),
+    (dict(cascade_files=[ALT2], min_size=50, max_size=20), "max_size"),
+    (dict(cascade_files=[ALT2], confidence="loud"), "confidence"),
+])
+def test_bad_detector_arguments(fk, kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        fk.FaceDetector(**kwargs)
+
+
+def test_file_that_is_not_a_cascade(fk, tmp_path):
+    junk = tmp_path / "junk.xml"
+    junk.write_text("this is not xml")
+    with pytest.raises(ValueError, match="junk.xml"):
+        fk.FaceDetector([str(junk)])
+
+
+@pytest.mark.parametrize("image, message", [
+    (np.zeros((0, 10), np.uint8), "empty"),
+    (np.zeros((10, 10, 2), np.uint8), "channels"),
+    (np.zeros(10, np.uint8), "2-D"),
+    (np.zeros((10, 10), np.complex64), "dtype"),
+    (np.zeros((10, 10), np.int16), "dtype"),
+    ("not an image", "dtype"),
+])
+def test_bad_images(fk, image, message):
+    det = fk.FaceDetector([ALT2])
+    with pytest.raises(ValueError, match=message):
+        det.detect(image)
+    with pytest.raises(ValueError, match="rotations"):
+        det.detect(np.zeros((10, 10), np.uint8), rotations=[np.nan])
