@@ -1,8 +1,9 @@
 // Benchmarks of the native stages at 10k, 100k and 1M vertices (not pass/fail).
 //
-// Scene: a UV sphere of radius 1 (about 2 triangles per vertex) seen from the
-// front by a 40 degree perspective camera at distance 3, 512 x 512 pixels, with
-// one face box covering 10 % of the image centred on the sphere.
+// Scenes: a UV sphere of radius 1 (about 2 triangles per vertex), and a flat
+// grid ("wall") that fills the frame, seen from the front by a 40 degree
+// perspective camera at distance 3, 512 x 512 pixels, with one face box covering
+// 10 % of the image in its centre.
 // Run:  build/native/facekeep_bench                  (all benchmarks)
 //       build/native/facekeep_bench --peak-rss 1000000 (peak memory of the 1M pipeline)
 #include <benchmark/benchmark.h>
@@ -56,6 +57,25 @@ Sphere make_sphere(std::size_t n) {
             s.triangles.insert(s.triangles.end(), {ring(i, j), ring(i, j + 1), ring(i + 1, j + 1), ring(i, j),
                                                    ring(i + 1, j + 1), ring(i + 1, j)});
     for (int j = 0; j < seg; ++j) s.triangles.insert(s.triangles.end(), {top, ring(rings - 2, j), ring(rings - 2, j + 1)});
+    return s;
+}
+
+// A square grid of about n vertices in the plane y = 0 that fills the camera's frame:
+// the worst case for score_view (every vertex projects into the image, the box's
+// circle holds 7.9 % of them).
+Sphere make_wall(std::size_t n) {
+    const int side = static_cast<int>(std::lround(std::sqrt(static_cast<double>(n))));
+    const float half = 3.0f * std::tan(20.0f * static_cast<float>(M_PI) / 180.0f);
+    Sphere s;
+    for (int j = 0; j < side; ++j)
+        for (int i = 0; i < side; ++i)
+            s.positions.insert(s.positions.end(), {-half + 2 * half * static_cast<float>(i) / static_cast<float>(side - 1), 0.0f,
+                                                   -half + 2 * half * static_cast<float>(j) / static_cast<float>(side - 1)});
+    for (int j = 0; j + 1 < side; ++j)
+        for (int i = 0; i + 1 < side; ++i) {
+            auto a = static_cast<std::uint32_t>(j * side + i), b = a + 1, c = a + static_cast<std::uint32_t>(side), d = c + 1;
+            s.triangles.insert(s.triangles.end(), {a, b, d, a, d, c});
+        }
     return s;
 }
 
@@ -128,6 +148,19 @@ void BM_ScoreView(benchmark::State& state) {
     state.counters["gained"] = static_cast<double>(gained);
 }
 
+void BM_ScoreViewWall(benchmark::State& state) {
+    Sphere wall = make_wall(static_cast<std::size_t>(state.range(0)));
+    Mesh mesh(wall.positions.data(), wall.vertices(), wall.triangles.data(), wall.tris());
+    Occluders occ(wall.positions.data(), wall.vertices(), wall.triangles.data(), wall.tris());
+    auto p = projection();
+    std::vector<float> scores(wall.vertices(), 0.0f);
+    std::size_t gained = 0;
+    for (auto _ : state) gained = score_view(mesh, occ, kView, p.data(), kSize, kSize, kRect, 1, 4, scores.data());
+    state.counters["vertices"] = static_cast<double>(wall.vertices());
+    state.counters["gained"] = static_cast<double>(gained);
+    state.SetComplexityN(static_cast<benchmark::IterationCount>(wall.vertices()));
+}
+
 // close(1) + label_groups + filter_groups + smooth(3), the add-on's post-processing
 void BM_PostProcess(benchmark::State& state) {
     World& w = world(static_cast<std::size_t>(state.range(0)));
@@ -186,6 +219,7 @@ int run_peak_rss(std::size_t n) {
 BENCHMARK(BM_MeshBuild)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->Complexity();
 BENCHMARK(BM_OccludersBuild)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->Complexity();
 BENCHMARK(BM_ScoreView)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->Complexity();
+BENCHMARK(BM_ScoreViewWall)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->Complexity();
 BENCHMARK(BM_PostProcess)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->Complexity();
 BENCHMARK(BM_Detect3Cascades)->Unit(benchmark::kMillisecond);
 

@@ -40,18 +40,6 @@ struct UnionFind {
     }
 };
 
-struct Cell {
-    std::int64_t x, y, z;
-    bool operator==(const Cell& o) const { return x == o.x && y == o.y && z == o.z; }
-};
-
-std::uint64_t hash_cell(const Cell& c) {
-    std::uint64_t h = static_cast<std::uint64_t>(c.x) * 0x9E3779B97F4A7C15ull;
-    h ^= static_cast<std::uint64_t>(c.y) * 0xC2B2AE3D27D4EB4Full + (h << 6) + (h >> 2);
-    h ^= static_cast<std::uint64_t>(c.z) * 0x165667B19E3779F9ull + (h << 6) + (h >> 2);
-    return h ^ (h >> 31);
-}
-
 void weld_exact(const std::vector<float>& p, UnionFind& sets) {
     const std::size_t n = p.size() / 3;
     std::vector<std::uint32_t> order(n);
@@ -62,56 +50,91 @@ void weld_exact(const std::vector<float>& p, UnionFind& sets) {
         if (key(order[i]) == key(order[i - 1])) sets.unite(order[i], order[i - 1]);
 }
 
+// LSD radix sort of (key, index) pairs by the low `bits` bits of the key; stable,
+// so equal keys keep ascending indices.
+void radix_sort(std::vector<std::pair<std::uint64_t, std::uint32_t>>& items, int bits) {
+    constexpr int kDigit = 11;
+    constexpr std::size_t kBuckets = std::size_t{1} << kDigit;
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> tmp(items.size());
+    std::vector<std::size_t> count(kBuckets);
+    for (int shift = 0; shift < bits; shift += kDigit) {
+        std::fill(count.begin(), count.end(), 0);
+        for (const auto& it : items) ++count[(it.first >> shift) & (kBuckets - 1)];
+        std::size_t sum = 0;
+        for (auto& c : count) {
+            std::size_t here = c;
+            c = sum;
+            sum += here;
+        }
+        for (const auto& it : items) tmp[count[(it.first >> shift) & (kBuckets - 1)]++] = it;
+        items.swap(tmp);
+    }
+}
+
+// Cells of at least the tolerance, keyed by 21 bits per axis (index + 1, so a
+// neighbour offset never under- or overflows a field): key(c + d) = key(c) + key(d).
+// Vertices sorted by key; for each of the 13 "forward" neighbour offsets a cursor
+// walks the sorted cells once, so every lookup is sequential.
 void weld_tolerant(const std::vector<float>& p, const std::array<float, 6>& box, double tol, UnionFind& sets) {
     const std::size_t n = p.size() / 3;
-    const double cell_size = 2.0 * tol;
+    constexpr int kBits = 21;
+    constexpr std::int64_t kMaxCell = (std::int64_t{1} << kBits) - 4;
+    double extent = 0.0;
+    for (int k = 0; k < 3; ++k) extent = std::max(extent, static_cast<double>(box[3 + k]) - box[k]);
+    const double cell = std::max(tol, extent / static_cast<double>(kMaxCell));
     const double tol2 = tol * tol;
-    std::vector<Cell> cells(n);
-    std::vector<double> frac(3 * n);
+
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(n);
     for (std::size_t i = 0; i < n; ++i) {
-        double c[3];
+        std::uint64_t key = 0;
         for (int k = 0; k < 3; ++k) {
-            double u = (static_cast<double>(p[3 * i + k]) - box[k]) / cell_size;
-            c[k] = std::floor(u);
-            frac[3 * i + k] = u - c[k];
+            auto c = static_cast<std::int64_t>((static_cast<double>(p[3 * i + k]) - box[k]) / cell);
+            key = (key << kBits) | static_cast<std::uint64_t>(std::clamp<std::int64_t>(c, 0, kMaxCell) + 1);
         }
-        cells[i] = {static_cast<std::int64_t>(c[0]), static_cast<std::int64_t>(c[1]), static_cast<std::int64_t>(c[2])};
+        keyed[i] = {key, static_cast<std::uint32_t>(i)};
     }
+    radix_sort(keyed, 3 * kBits);
 
-    // open addressing: slot -> first vertex of a cell; chain through next[]
-    std::size_t capacity = 16;
-    while (capacity < 2 * n) capacity <<= 1;
-    const std::uint32_t empty = std::numeric_limits<std::uint32_t>::max();
-    std::vector<std::uint32_t> table(capacity, empty);
-    std::vector<std::uint32_t> next(n, empty);
-    auto slot_of = [&](const Cell& c) {
-        std::size_t s = hash_cell(c) & (capacity - 1);
-        while (table[s] != empty && !(cells[table[s]] == c)) s = (s + 1) & (capacity - 1);
-        return s;
+    // runs of equal keys = occupied cells
+    std::vector<std::uint64_t> cell_key;
+    std::vector<std::uint32_t> cell_start;
+    for (std::size_t i = 0; i < n; ++i)
+        if (i == 0 || keyed[i].first != keyed[i - 1].first) {
+            cell_key.push_back(keyed[i].first);
+            cell_start.push_back(static_cast<std::uint32_t>(i));
+        }
+    const std::size_t cells = cell_key.size();
+    cell_start.push_back(static_cast<std::uint32_t>(n));
+
+    auto close_pair = [&](std::uint32_t a, std::uint32_t b) {
+        double d2 = 0.0;
+        for (int k = 0; k < 3; ++k) {
+            double d = static_cast<double>(p[3 * a + k]) - p[3 * b + k];
+            d2 += d * d;
+        }
+        return d2 <= tol2;
     };
-    for (std::size_t i = 0; i < n; ++i) {
-        std::size_t s = slot_of(cells[i]);
-        next[i] = table[s];
-        table[s] = static_cast<std::uint32_t>(i);
-    }
+    auto join_cells = [&](std::size_t u, std::size_t w) {
+        for (std::uint32_t i = cell_start[u]; i < cell_start[u + 1]; ++i)
+            for (std::uint32_t j = (u == w ? i + 1 : cell_start[w]); j < cell_start[w + 1]; ++j)
+                if (close_pair(keyed[i].second, keyed[j].second)) sets.unite(keyed[i].second, keyed[j].second);
+    };
 
-    // each vertex looks into the 2x2x2 block of cells nearest to it
-    for (std::size_t i = 0; i < n; ++i) {
-        const Cell& c = cells[i];
-        const std::int64_t d[3] = {frac[3 * i] < 0.5 ? -1 : 1, frac[3 * i + 1] < 0.5 ? -1 : 1,
-                                   frac[3 * i + 2] < 0.5 ? -1 : 1};
-        for (int corner = 0; corner < 8; ++corner) {
-            Cell q{c.x + ((corner & 1) ? d[0] : 0), c.y + ((corner & 2) ? d[1] : 0), c.z + ((corner & 4) ? d[2] : 0)};
-            std::uint32_t j = table[slot_of(q)];
-            for (; j != empty; j = next[j]) {
-                if (j >= i) continue;
-                double dx = static_cast<double>(p[3 * i]) - p[3 * j];
-                double dy = static_cast<double>(p[3 * i + 1]) - p[3 * j + 1];
-                double dz = static_cast<double>(p[3 * i + 2]) - p[3 * j + 2];
-                if (dx * dx + dy * dy + dz * dz <= tol2) sets.unite(static_cast<std::uint32_t>(i), j);
+    for (std::size_t u = 0; u < cells; ++u) join_cells(u, u);
+    for (int dx = 0; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy)
+            for (int dz = -1; dz <= 1; ++dz) {
+                // forward offsets only: each unordered pair of cells is visited once
+                if (dx == 0 && (dy < 0 || (dy == 0 && dz <= 0))) continue;
+                const std::int64_t delta = (std::int64_t{dx} << (2 * kBits)) + (std::int64_t{dy} << kBits) + dz;
+                std::size_t cursor = 0;
+                for (std::size_t u = 0; u < cells; ++u) {
+                    const std::uint64_t target = cell_key[u] + static_cast<std::uint64_t>(delta);
+                    while (cursor < cells && cell_key[cursor] < target) ++cursor;
+                    if (cursor == cells) break;
+                    if (cell_key[cursor] == target) join_cells(u, cursor);
+                }
             }
-        }
-    }
 }
 
 }  // namespace

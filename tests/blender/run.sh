@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Runs every tests/blender/test_*.py in its own `blender --background` and
+# prints one closing line "blender: N passed, N failed".
+set -u
+cd "$(dirname "$0")/../.."
+passed=0
+failed=0
+log_dir=${FACEKEEP_TEST_LOGS:-$(mktemp -d)}
+for t in tests/blender/test_*.py; do
+  name=$(basename "$t" .py)
+  if timeout 1200 blender --background --factory-startup --python-exit-code 1 --python "$t" \
+       >"$log_dir/$name.log" 2>&1; then
+    echo "PASSED $name"
+    passed=$((passed + 1))
+  else
+    echo "FAILED $name (log follows)"
+    tail -n 40 "$log_dir/$name.log"
+    failed=$((failed + 1))
+  fi
+done
+echo "blender: $passed passed, $failed failed"
+[ "$failed" -eq 0 ]
