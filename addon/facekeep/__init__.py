@@ -1,8 +1,8 @@
 """FaceKeep: automatic LOD weights that keep the face of human characters.
 
 The native core lives in ``facekeep._native`` (built by CMake into this folder).
-This package imports without Blender, so the core and ``facekeep.core`` can be
-tested with plain Python; Blender registration is added by the add-on layer.
+This package imports without Blender (bpy is only imported by register()), so
+the native module and ``facekeep.core`` can be tested with plain Python.
 """
 
 bl_info = {
@@ -25,9 +25,18 @@ def native_status():
     return _native, "native core loaded"
 
 
+_modules = ()
+
+
 def register():
-    pass
+    """Registered in order: properties (and preferences), operators, panels."""
+    global _modules
+    from .ui import operators, panels, properties
+    _modules = (properties, operators, panels)
+    for m in _modules:
+        m.register()
 
 
 def unregister():
-    pass
+    for m in reversed(_modules):
+        m.unregister()

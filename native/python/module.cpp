@@ -515,6 +515,20 @@ biased_score) and labels (int32[V]).)doc");
         "importance_weights(scores) -> float32[N]\n\nd / d_max in [0, 1] (all 0 when every score is 0), for "
         "Blender vertex groups.");
     m.def(
+        "geodesic_dilate",
+        [](const Mesh& mesh, py::object values, float radius) {
+            FloatArray s = per_vertex(values, "values", mesh);
+            FloatArray out = new_floats(mesh.vertex_count());
+            float* o = out.mutable_data();
+            py::gil_scoped_release release;
+            geodesic_dilate(mesh, s.data(), o, radius);
+            return out;
+        },
+        py::arg("mesh"), py::arg("values"), py::arg("radius"),
+        "geodesic_dilate(mesh, values, radius) -> float32[V]\n\nEvery vertex gets max over u of value(u) - "
+        "geodesic(u, v) / radius (never below its own value or 0): a linear falloff of width `radius` (world "
+        "units) along the welded mesh edges, the same on coarse and dense meshes. Values above 1 count as 1.");
+    m.def(
         "smooth",
         [](const Mesh& mesh, py::object values, int iterations, float factor) {
             FloatArray s = per_vertex(values, "values", mesh);

@@ -46,3 +46,38 @@ TEST(Weights, SmoothAveragesTheOneRing) {
     EXPECT_THROW(smooth(m, in.data(), out.data(), 1, 1.5f), std::invalid_argument);
     EXPECT_THROW(smooth(m, in.data(), out.data(), -1, 0.5f), std::invalid_argument);
 }
+
+// A row of 5 vertices 0.25 apart (a strip 0..4 / 5..9, grid(4, 1) on [0, 1] x [0, 1]):
+// a source 1 at vertex 0 falls off linearly over the radius 0.5.
+TEST(Weights, GeodesicDilateFallsOffLinearly) {
+    auto g = test::grid(4, 1, 0, 1, 0, 1, 0);
+    Mesh m(g.positions.data(), g.vertex_count(), g.triangles.data(), g.triangle_count());
+    F in(10, 0.0f), out(10);
+    in[0] = 1.0f;
+    geodesic_dilate(m, in.data(), out.data(), 0.5f);
+    EXPECT_FLOAT_EQ(out[0], 1.0f);
+    EXPECT_FLOAT_EQ(out[1], 0.5f);
+    EXPECT_FLOAT_EQ(out[2], 0.0f);
+    EXPECT_FLOAT_EQ(out[5], 0.0f);  // straight above vertex 0: 1 unit away, out of reach
+    // a weaker source reaches less far; a vertex keeps its own larger value
+    in[0] = 0.75f;
+    in[3] = 0.2f;
+    geodesic_dilate(m, in.data(), out.data(), 0.5f);
+    EXPECT_FLOAT_EQ(out[1], 0.25f);
+    EXPECT_FLOAT_EQ(out[3], 0.2f);
+    EXPECT_FLOAT_EQ(out[4], 0.0f);  // 0.2 - 0.25 / 0.5 < 0
+    EXPECT_THROW(geodesic_dilate(m, in.data(), out.data(), 0.0f), std::invalid_argument);
+}
+
+// Dense and coarse versions of one strip spread the same distance.
+TEST(Weights, GeodesicDilateIgnoresResolution) {
+    auto coarse = test::grid(4, 1, 0, 1, 0, 0.1f, 0), dense = test::grid(40, 1, 0, 1, 0, 0.1f, 0);
+    Mesh mc(coarse.positions.data(), coarse.vertex_count(), coarse.triangles.data(), coarse.triangle_count());
+    Mesh md(dense.positions.data(), dense.vertex_count(), dense.triangles.data(), dense.triangle_count());
+    F ic(mc.vertex_count(), 0.0f), id(md.vertex_count(), 0.0f), oc(ic.size()), od(id.size());
+    ic[0] = id[0] = 1.0f;
+    geodesic_dilate(mc, ic.data(), oc.data(), 0.6f);
+    geodesic_dilate(md, id.data(), od.data(), 0.6f);
+    EXPECT_NEAR(oc[2], od[20], 1e-5);  // both at x = 0.5
+    EXPECT_NEAR(od[20], 1.0f - 0.5f / 0.6f, 1e-5);
+}

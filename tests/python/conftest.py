@@ -1,7 +1,6 @@
 """Shared fixtures: the built module, the real-face image, small meshes and cameras."""
 import os
 import pathlib
-import struct
 import sys
 
 import numpy as np
@@ -9,6 +8,8 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "addon"))
+
+from facekeep.core.images import read_bmp  # noqa: E402
 
 CASCADES = pathlib.Path(os.environ.get("FACEKEEP_CASCADES", "/usr/share/opencv4"))
 ALT2 = str(CASCADES / "haarcascades" / "haarcascade_frontalface_alt2.xml")
@@ -19,21 +20,6 @@ LBP = str(CASCADES / "lbpcascades" / "lbpcascade_frontalface_improved.xml")
 def fk():
     from facekeep import _native
     return _native
-
-
-def read_bmp(path):
-    """Read an uncompressed 24-bit BMP as uint8 RGB, top row first."""
-    data = pathlib.Path(path).read_bytes()
-    offset, = struct.unpack_from("<I", data, 10)
-    width, height, _, bpp, compression = struct.unpack_from("<iiHHI", data, 18)
-    assert bpp == 24 and compression == 0, "only uncompressed 24-bit BMP"
-    stride = (width * 3 + 3) & ~3
-    rows = abs(height)
-    raw = np.frombuffer(data, np.uint8, stride * rows, offset).reshape(rows, stride)[:, : width * 3]
-    img = raw.reshape(rows, width, 3)[:, :, ::-1]
-    if height > 0:  # bottom-up file
-        img = img[::-1]
-    return np.ascontiguousarray(img)
 
 
 @pytest.fixture(scope="session")

@@ -19,4 +19,12 @@ void importance_weights(const float* scores, std::size_t n, float* out);
 // factor in [0, 1].
 void smooth(const Mesh& mesh, const float* values, float* out, int iterations = 1, float factor = 0.5f);
 
+// Geodesic dilation of values in [0, 1] with a linear slope: every vertex gets
+// max over vertices u of (value(u) - geodesic distance(u, v) / radius), and never
+// less than its own value or 0. Distances run along mesh edges (welded), so the
+// spread is the same for a coarse and a dense mesh of one shape and never jumps
+// across a gap. values, out: #V (may alias), values > 1 count as 1; radius > 0
+// in world units.
+void geodesic_dilate(const Mesh& mesh, const float* values, float* out, float radius);
+
 }  // namespace facekeep

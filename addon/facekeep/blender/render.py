@@ -1,0 +1,200 @@
+"""A temporary render scene that shows the character's objects from FaceKeep's cameras.
+
+The user's scene is never touched: a new scene links the same objects and has its
+own camera, world, lights and render settings. Every data-block created here is
+recorded and removed again by close(), also after an error or a cancel, and so is
+the "Render Result" image when it did not exist before.
+"""
+import os
+import tempfile
+
+import bpy
+import numpy as np
+from mathutils import Matrix, Vector
+
+from ..core.errors import FaceKeepError
+from ..core.images import read_bmp
+from ..core.pipeline import RenderedView
+
+ENGINE_IDS = {"WORKBENCH": "BLENDER_WORKBENCH", "EEVEE": "BLENDER_EEVEE", "CYCLES": "CYCLES"}
+
+
+def _unique(collection, base):
+    name, i = base, 1
+    while name in collection:
+        name, i = f"{base}.{i:03d}", i + 1
+    return name
+
+
+class BlenderRenderer:
+    def __init__(self, objects, character_points, settings, temp_dir=None):
+        self.objects = objects
+        self.settings = settings
+        pts = np.asarray(character_points, np.float64)
+        step = max(1, len(pts) // 20000)  # framing needs only a sample of the points
+        self.points = pts[::step]
+        lo, hi = pts.min(0), pts.max(0)
+        self.centre = (lo + hi) / 2
+        self.radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-6)
+        self.temp_dir = temp_dir or tempfile.gettempdir()
+        self.created = []           # (collection, datablock) to remove, newest last
+        self.scene = None
+        self.had_render_result = "Render Result" in bpy.data.images
+        self.path = None
+
+    # -- set-up and clean-up ------------------------------------------------------------
+
+    def _new(self, collection, *args):
+        block = collection.new(*args)
+        self.created.append((collection, block))
+        return block
+
+    def open(self):
+        s = self.settings
+        self.scene = self._new(bpy.data.scenes, _unique(bpy.data.scenes, "FaceKeep render"))
+        for o in self.objects:
+            self.scene.collection.objects.link(o)
+        cam_data = self._new(bpy.data.cameras, "FaceKeep camera")
+        cam_data.type = 'ORTHO'
+        self.camera = self._new(bpy.data.objects, "FaceKeep camera", cam_data)
+        self.scene.collection.objects.link(self.camera)
+        self.scene.camera = self.camera
+        world = self._new(bpy.data.worlds, "FaceKeep world")
+        world.color = (0.05, 0.05, 0.05)
+        world.use_nodes = True
+        bg = world.node_tree.nodes.get("Background")
+        bg.inputs["Color"].default_value = (0.05, 0.05, 0.05, 1)
+        bg.inputs["Strength"].default_value = 1.0
+        self.world = world
+        self.scene.world = world
+        sun_data = self._new(bpy.data.lights, "FaceKeep light", 'SUN')
+        sun_data.energy = 3.0
+        self.sun = self._new(bpy.data.objects, "FaceKeep light", sun_data)
+        self.scene.collection.objects.link(self.sun)
+
+        r = self.scene.render
+        r.resolution_x = r.resolution_y = s.resolution
+        r.resolution_percentage = 100
+        r.film_transparent = False
+        r.use_compositing = False
+        r.use_sequencer = False
+        r.image_settings.file_format = 'BMP'
+        r.image_settings.color_mode = 'RGB'
+        self.scene.view_settings.view_transform = 'Standard'
+        self.scene.view_settings.look = 'None'
+        self.scene.display_settings.display_device = 'sRGB'
+        self.scene.cycles.samples = s.cycles_samples
+        self.scene.cycles.use_denoising = False
+        self.scene.cycles.device = 'CPU'
+        self.scene.eevee.taa_render_samples = 8
+        sh = self.scene.display.shading
+        sh.light = 'STUDIO'
+        sh.show_backface_culling = True  # the inside of an open shell must not read as a face
+        sh.show_object_outline = False
+        sh.show_specular_highlight = True
+        os.makedirs(self.temp_dir, exist_ok=True)
+        fd, self.path = tempfile.mkstemp(prefix="facekeep_", suffix=".bmp", dir=self.temp_dir)
+        os.close(fd)
+        r.filepath = self.path
+        return self
+
+    def close(self):
+        for collection, block in reversed(self.created):
+            try:
+                collection.remove(block)
+            except ReferenceError:  # already gone with its owner
+                pass
+        self.created.clear()
+        if not self.had_render_result and "Render Result" in bpy.data.images:
+            img = bpy.data.images["Render Result"]
+            img.user_clear()
+            bpy.data.images.remove(img)
+        if self.path and os.path.exists(self.path):
+            os.remove(self.path)
+        self.scene = None
+
+    def __enter__(self):
+        return self.open()
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+    # -- one image ------------------------------------------------------------------------
+
+    def _occlusion_material(self):
+        if getattr(self, "_ao", None) is None:
+            mat = self._new(bpy.data.materials, "FaceKeep occlusion")
+            mat.use_nodes = True
+            nt = mat.node_tree
+            nt.nodes.clear()
+            ao = nt.nodes.new("ShaderNodeAmbientOcclusion")
+            ao.samples = 16
+            ao.inputs["Distance"].default_value = 0.1 * self.radius
+            emit = nt.nodes.new("ShaderNodeEmission")
+            geo = nt.nodes.new("ShaderNodeNewGeometry")
+            mix = nt.nodes.new("ShaderNodeMixShader")
+            dark = nt.nodes.new("ShaderNodeBackground")  # back faces: the flat world colour
+            dark.inputs["Color"].default_value = (0.05, 0.05, 0.05, 1)
+            out = nt.nodes.new("ShaderNodeOutputMaterial")
+            nt.links.new(ao.outputs["AO"], emit.inputs["Color"])
+            nt.links.new(geo.outputs["Backfacing"], mix.inputs["Fac"])
+            nt.links.new(emit.outputs["Emission"], mix.inputs[1])
+            nt.links.new(dark.outputs["Background"], mix.inputs[2])
+            nt.links.new(mix.outputs["Shader"], out.inputs["Surface"])
+            self._ao = mat
+        return self._ao
+
+    def _set_pass(self, pass_name):
+        sc, s = self.scene, self.settings
+        sh = sc.display.shading
+        sc.view_layers[0].material_override = None
+        if pass_name == "realistic":
+            sc.render.engine = ENGINE_IDS[s.engine]
+            sh.color_type = 'TEXTURE'
+        elif pass_name == "shading":
+            sc.render.engine = 'BLENDER_WORKBENCH'
+            sh.color_type = 'SINGLE'
+            sh.single_color = (0.8, 0.8, 0.8)
+        elif pass_name == "occlusion":
+            sc.render.engine = 'CYCLES'
+            sc.view_layers[0].material_override = self._occlusion_material()
+        else:
+            raise FaceKeepError(f"unknown pass {pass_name!r}")
+
+    def _place_camera(self, direction, frame):
+        up = Vector(self.settings.up)
+        d = Vector(direction).normalized()
+        if abs(d.dot(up)) > 0.99:
+            up = Vector((0.0, -1.0, 0.0)) if abs(up.y) < 0.9 else Vector((0.0, 0.0, 1.0))
+        x = up.cross(d).normalized()
+        y = d.cross(x)
+        pts = self.points if frame is None else np.asarray(frame, np.float64)
+        rel = pts - self.centre
+        px, py = rel @ np.array(x), rel @ np.array(y)
+        cx, cy = (px.min() + px.max()) / 2, (py.min() + py.max()) / 2
+        extent = max(px.max() - px.min(), py.max() - py.min(), 1e-6 * self.radius)
+        margin = 1.06 if frame is None else 1.5
+        cam = self.camera
+        cam.data.ortho_scale = extent * margin
+        cam.data.clip_start = 0.01 * self.radius
+        cam.data.clip_end = 4.0 * self.radius
+        loc = Vector(self.centre) + x * cx + y * cy + d * (2.0 * self.radius)
+        rot = Matrix((x, y, d)).transposed()  # columns: camera X, Y, Z (looks down -Z)
+        cam.matrix_world = Matrix.Translation(loc) @ rot.to_4x4()
+        # the sun shines from the camera's side, a little from above
+        self.sun.matrix_world = (Matrix.Translation(loc) @
+                                 Matrix((x, y, (d + 0.5 * y).normalized())).transposed().to_4x4())
+
+    def render(self, direction, pass_name, frame=None):
+        self._set_pass(pass_name)
+        self._place_camera(direction, frame)
+        res = bpy.ops.render.render(write_still=True, scene=self.scene.name)
+        if 'FINISHED' not in res:
+            raise FaceKeepError(f"Blender could not render the {pass_name} pass")
+        image = read_bmp(self.path)
+        dg = self.scene.view_layers[0].depsgraph
+        view = np.array(self.camera.matrix_world.inverted(), np.float32)
+        proj = np.array(self.camera.calc_matrix_camera(dg, x=self.settings.resolution,
+                                                       y=self.settings.resolution), np.float32)
+        return RenderedView(image, view, proj)

@@ -1,0 +1,104 @@
+"""Writing FaceKeep's results into the user's objects: vertex groups, metrics, the modifier."""
+import json
+
+import numpy as np
+
+MODIFIER_NAME = "FaceKeep Decimate"
+# Decimate mapping: the modifier reads a derived group, weight = DECIMATE_CAP * importance,
+# so the face is never a hard lock (Blender's Collapse never collapses an edge touching a
+# vertex whose inverted weight is 0), and penalises an edge by
+# length * (g1 + g2) * factor with factor = DECIMATE_STRENGTH * model height (the quadric
+# cost grows with size squared, the penalty with size times factor).
+DECIMATE_CAP = 0.9
+DECIMATE_STRENGTH = 1.0
+QUANT = 1000  # weights are written in 1/1000 steps: one vertex_groups.add call per step
+
+
+def set_group(obj, name, weights):
+    """Replace (or create) vertex group `name` on obj with the given per-vertex weights;
+    vertices with weight 0 are left out of the group."""
+    vg = obj.vertex_groups.get(name)
+    if vg is None:
+        vg = obj.vertex_groups.new(name=name)
+    else:
+        vg.remove(list(range(len(obj.data.vertices))))
+    q = np.rint(np.clip(weights, 0, 1) * QUANT).astype(np.int64)
+    order = np.argsort(q, kind="stable")
+    qs = q[order]
+    starts = np.flatnonzero(np.r_[True, qs[1:] != qs[:-1]])
+    ends = np.r_[starts[1:], len(qs)]
+    for a, b in zip(starts, ends):
+        if qs[a] > 0:
+            vg.add(order[a:b].tolist(), float(qs[a]) / QUANT, 'REPLACE')
+    return vg
+
+
+def group_weights(obj, name):
+    """Per-vertex weights of group `name` (0 where a vertex is not in it)."""
+    vg = obj.vertex_groups.get(name)
+    out = np.zeros(len(obj.data.vertices), np.float32)
+    if vg is None:
+        return out
+    gi = vg.index
+    for v in obj.data.vertices:
+        for g in v.groups:
+            if g.group == gi:
+                out[v.index] = g.weight
+                break
+    return out
+
+
+def store_metrics(obj, result, settings, group_name):
+    obj["facekeep"] = {
+        "status": result.status,
+        "confidence": float(result.metrics["confidence"]),
+        "boxes": int(result.metrics["boxes"]),
+        "views": int(result.metrics["views"]),
+        "renders": int(result.metrics["renders"]),
+        "face_vertices": int(result.metrics["face_vertices"]),
+        "seconds": float(sum(result.timings.values())),
+        "group": group_name,
+        "metrics_json": json.dumps(result.metrics),
+        "timings_json": json.dumps(result.timings),
+        "settings_json": json.dumps(settings.to_dict()),
+    }
+
+
+def model_height(objects, up=(0, 0, 1)):
+    up = np.asarray(up, float)
+    vals = []
+    for o in objects:
+        m = np.array(o.matrix_world)
+        for c in o.bound_box:
+            p = m[:3, :3] @ np.array(c) + m[:3, 3]
+            vals.append(p @ up)
+    return max(vals) - min(vals) if vals else 1.0
+
+
+def add_decimate(obj, group_name, ratio, height):
+    """Add or update the FaceKeep Decimate modifier on obj, driven by `group_name`."""
+    importance = group_weights(obj, group_name)
+    derived = group_name + "_decimate"
+    set_group(obj, derived, DECIMATE_CAP * importance)
+    mod = obj.modifiers.get(MODIFIER_NAME)
+    if mod is None or mod.type != 'DECIMATE':
+        mod = obj.modifiers.new(MODIFIER_NAME, 'DECIMATE')
+    mod.decimate_type = 'COLLAPSE'
+    mod.ratio = ratio
+    mod.vertex_group = derived
+    mod.invert_vertex_group = True
+    mod.vertex_group_factor = min(1000.0, DECIMATE_STRENGTH * max(height, 1e-6))
+    mod.use_collapse_triangulate = False
+    return mod
+
+
+def write_weights_file(path, items, importance):
+    """Simplygon-style weights: per object a header line, then one value per vertex, in
+    vertex order (1 + importance * d / d_max: above 1 preserves more)."""
+    lines = ["# FaceKeep decimation weights: 1 + A * d / d_max per vertex, in vertex order",
+             f"# importance A = {importance}"]
+    for name, w in items:
+        lines.append(f"object {name} {len(w)}")
+        lines.extend(f"{x:.6f}" for x in (1.0 + importance * np.asarray(w, np.float64)))
+    with open(path, "w") as f:
+        f.write("\n".join(lines) + "\n")

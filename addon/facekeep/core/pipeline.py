@@ -1,0 +1,295 @@
+"""The detection loop: views -> renders -> boxes -> scores -> weights (no bpy).
+
+Based on: Henriksson 2015 (§3.2 view sampling, §3.3 detection, §3.5 scoring,
+§3.6 post-processing and metrics), with these changes, each measured on the
+samples in blend_samples/:
+- a "hit" is a view direction with at least one box, not a box: one frontal
+  view gives 3-4 near-identical boxes (cascades x passes), which stopped the
+  thesis' dynamic sampling after a single direction;
+- exact visibility (Embree) instead of depth maps;
+- close-up refinement views around the found face;
+- importance = a saturating curve of the smoothed, normalised score, so the
+  rim of the face (cheeks, chin, brow) is not left under 0.25;
+- confidence from agreement: how many distinct directions put boxes on the
+  final region, and which share of all boxes landed there.
+
+Data flow: Detection(settings, mesh arrays).run(renderer) is a generator that
+yields Progress after every render (so a modal operator can step it and a
+batch run can print it); .result holds the Result when it is exhausted.
+"""
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+from .errors import FaceKeepError
+
+
+@dataclasses.dataclass
+class RenderedView:
+    image: np.ndarray        # (H, W, 3) uint8, top row first
+    view: np.ndarray         # (4, 4) world -> camera
+    projection: np.ndarray   # (4, 4) camera -> clip (OpenGL)
+
+
+@dataclasses.dataclass
+class Progress:
+    done: int
+    total: int
+    message: str
+
+
+@dataclasses.dataclass
+class Result:
+    status: str                  # "ok" or "no_face"
+    weights: np.ndarray          # (V,) importance in [0, 1]
+    scores: np.ndarray           # (V,) raw accumulated scores
+    region: np.ndarray           # (V,) bool: the kept face region before smoothing
+    metrics: dict
+    timings: dict
+    message: str = ""
+
+
+def load_native():
+    try:
+        from .. import _native
+    except ImportError as exc:
+        raise FaceKeepError(f"the FaceKeep native core is not available ({exc}); build it with "
+                            "scripts/build.sh for the Python that Blender runs") from exc
+    return _native
+
+
+def rotate(v, axis, degrees):
+    """Rodrigues rotation of v about a unit axis."""
+    a = math.radians(degrees)
+    axis = np.asarray(axis, float)
+    v = np.asarray(v, float)
+    return v * math.cos(a) + np.cross(axis, v) * math.sin(a) + axis * (axis @ v) * (1 - math.cos(a))
+
+
+def smoothstep(x):
+    t = np.clip(np.asarray(x, np.float32), 0.0, 1.0)
+    return (t * t * (3.0 - 2.0 * t)).astype(np.float32)
+
+
+def shape_weights(fk, mesh, filtered, positions, settings):
+    """Filtered scores -> importance in [0, 1] that covers the whole face.
+
+    The radial scores peak at box centres, so d / d_max leaves the rim of the face
+    low. Scores above `saturation` x max count as fully important; around that core
+    importance falls off linearly along the surface over `grow` x the region's
+    size (geodesic, so the same on coarse and dense meshes), then `smooth_iterations`
+    of one-ring smoothing and a smoothstep soften the edge.
+    """
+    region = filtered > 0
+    if not region.any():
+        return np.zeros(len(filtered), np.float32)
+    core = np.clip(fk.importance_weights(filtered) / np.float32(settings.saturation), 0.0, 1.0)
+    pts = positions[region]
+    size = float(np.linalg.norm(pts.max(0) - pts.min(0)))
+    w = core
+    if settings.grow > 0 and size > 0:
+        w = fk.geodesic_dilate(mesh, core, radius=settings.grow * size)
+    if settings.smooth_iterations:
+        w = fk.smooth(mesh, w, iterations=settings.smooth_iterations)
+    return smoothstep(w)
+
+
+class Detection:
+    """One detection run over a character.
+
+    positions (V, 3) / triangles (T, 3): the character, world space, all objects combined.
+    occ_positions / occ_triangles: every rendered surface (the character included).
+    """
+
+    def __init__(self, settings, positions, triangles, occ_positions=None, occ_triangles=None, native=None):
+        self.settings = settings.validate()
+        self.fk = native or load_native()
+        self.cascade_paths = settings.cascade_paths()
+        self.timings = {k: 0.0 for k in ("prepare", "render", "detect", "score", "postprocess")}
+        t = time.perf_counter()
+        positions = np.ascontiguousarray(positions, np.float32)
+        triangles = np.ascontiguousarray(triangles)
+        if len(positions) == 0:
+            raise FaceKeepError("the character has no vertices")
+        if len(triangles) == 0:
+            raise FaceKeepError("the character has no faces: nothing can be rendered or detected")
+        try:
+            self.mesh = self.fk.Mesh(positions, triangles)
+            if occ_positions is None:
+                self.occluders = self.fk.Occluders(self.mesh)
+            else:
+                self.occluders = self.fk.Occluders(np.ascontiguousarray(occ_positions, np.float32),
+                                                   np.ascontiguousarray(occ_triangles))
+            self.detector = self.fk.FaceDetector(self.cascade_paths)
+        except ValueError as exc:
+            raise FaceKeepError(str(exc)) from exc
+        self.positions = positions
+        self.scores = np.zeros(len(positions), np.float32)
+        self.boxes = []      # per box: dict(view, pass, cascade, confidence, vertices)
+        self.views = []      # per rendered direction: dict(direction, kind, boxes)
+        self.renders = 0
+        self.result = None
+        self.timings["prepare"] += time.perf_counter() - t
+
+    # -- planning -------------------------------------------------------------------------
+
+    def levels(self):
+        """Lists of view directions, rendered level by level."""
+        s, fk = self.settings, self.fk
+        if s.sampling == "FIXED":
+            return [fk.latlong_directions(s.n_long, s.n_lat, up=s.up)]
+        up = np.asarray(s.up, np.float32)
+        out = []
+        for level in range(s.max_level + 1):
+            d = fk.geosphere_directions(level, up=up)
+            if level == 0:  # the poles look straight down/up on the head: useless
+                d = d[np.abs(d @ up) < 0.99]
+            out.append(d)
+        return out
+
+    # -- one view -------------------------------------------------------------------------
+
+    def _process(self, renderer, direction, kind, frame=None):
+        record = {"direction": [float(x) for x in direction], "kind": kind, "boxes": 0}
+        self.views.append(record)
+        for pass_name in self.settings.passes:
+            t = time.perf_counter()
+            rv = renderer.render(np.asarray(direction, np.float64), pass_name, frame)
+            self.renders += 1
+            self.timings["render"] += time.perf_counter() - t
+            t = time.perf_counter()
+            found = self.detector.detect_details(rv.image)
+            self.timings["detect"] += time.perf_counter() - t
+            t = time.perf_counter()
+            h, w = rv.image.shape[:2]
+            for box, cascade in zip(found["boxes"], found["cascade"]):
+                gain = np.zeros_like(self.scores)
+                # each box on its own, so that confidence can ask where every box landed
+                self.fk.score_view(self.mesh, self.occluders, rv.view, rv.projection, w, h,
+                                   box[None, :4], gain)
+                hit = np.flatnonzero(gain)
+                self.scores += gain
+                self.boxes.append({"view": len(self.views) - 1, "pass": pass_name, "kind": kind,
+                                   "cascade": int(cascade), "neighbors": float(box[4]), "vertices": hit})
+                record["boxes"] += 1
+            self.timings["score"] += time.perf_counter() - t
+
+    def hit_views(self, kind="sampling"):
+        return sum(1 for v in self.views if v["kind"] == kind and v["boxes"] > 0)
+
+    # -- post-processing -------------------------------------------------------------------
+
+    def _region(self):
+        s, fk = self.settings, self.fk
+        closed = fk.close(self.mesh, self.scores, iterations=s.close_iterations)
+        filtered, info = fk.filter_groups(self.mesh, closed, up=s.up, keep_distance=s.keep_distance)
+        return filtered, info
+
+    def _refine_directions(self, region):
+        """Close-up directions around the mean direction of the views that boxed the region."""
+        up = np.asarray(self.settings.up, float)
+        acc = np.zeros(3)
+        for b in self.boxes:
+            if b["vertices"].size and region[b["vertices"]].any():
+                acc += np.asarray(self.views[b["view"]]["direction"])
+        if not acc.any():
+            return []
+        f = acc / np.linalg.norm(acc)
+        side = np.cross(up, f)
+        if np.linalg.norm(side) < 1e-6:
+            side = np.array([1.0, 0, 0])
+        side /= np.linalg.norm(side)
+        offsets = [(0, 0), (25, 0), (-25, 0), (0, 20), (0, -20), (45, 0), (-45, 0), (0, 35), (0, -35)]
+        dirs = []
+        for yaw, pitch in offsets[: self.settings.refine_views]:
+            d = rotate(rotate(f, up, yaw), side, pitch)
+            dirs.append(d / np.linalg.norm(d))
+        return dirs
+
+    def _finish(self, filtered, info):
+        s, fk = self.settings, self.fk
+        t = time.perf_counter()
+        region = filtered > 0
+        weights = shape_weights(fk, self.mesh, filtered, self.positions, s)
+
+        # agreement: which boxes and directions put score on the final region
+        on_region = [b for b in self.boxes if b["vertices"].size and region[b["vertices"]].any()]
+        agree_dirs = len({b["view"] for b in on_region if b["kind"] == "sampling"})
+        agree_all = len({b["view"] for b in on_region})
+        share = len(on_region) / len(self.boxes) if self.boxes else 0.0
+        confidence = min(1.0, agree_dirs / 3.0) * share if region.any() else 0.0
+        cascades_agreeing = sorted({b["cascade"] for b in on_region})
+        passes_agreeing = sorted({b["pass"] for b in on_region})
+
+        metrics = {
+            "confidence": round(float(confidence), 4),
+            "views": len(self.views),
+            "sampling_views": sum(1 for v in self.views if v["kind"] == "sampling"),
+            "refine_views": sum(1 for v in self.views if v["kind"] == "refine"),
+            "renders": self.renders,
+            "boxes": len(self.boxes),
+            "hit_views": self.hit_views(),
+            "agreeing_views": agree_all,
+            "agreeing_sampling_views": agree_dirs,
+            "boxes_on_face": len(on_region),
+            "box_share_on_face": round(float(share), 4),
+            "cascades_agreeing": [self.cascade_paths[c].rsplit("/", 1)[-1] for c in cascades_agreeing],
+            "passes_agreeing": passes_agreeing,
+            "biased_max_score": round(float(info["biased_max_score"]), 4),
+            "group_count": int(info["group_count"]),
+            "kept_groups": [int(g) for g in info["kept_groups"]],
+            "face_vertices": int(region.sum()),
+            "important_vertices": int((weights >= 0.5).sum()),
+            "vertices": int(len(weights)),
+        }
+        status = "ok"
+        message = (f"face found: {metrics['face_vertices']} vertices, confidence {confidence:.2f}, "
+                   f"{len(self.boxes)} boxes in {metrics['views']} views")
+        if not self.boxes:
+            status, message = "no_face", "no face was detected in any view"
+        elif not region.any() or confidence < s.min_confidence:
+            status = "no_face"
+            message = (f"no reliable face: confidence {confidence:.2f} is below {s.min_confidence:.2f} "
+                       f"({len(self.boxes)} boxes, {agree_dirs} agreeing directions)")
+        if status == "no_face":
+            weights = np.zeros_like(weights)
+            metrics["confidence"] = round(float(confidence), 4)
+        self.timings["postprocess"] += time.perf_counter() - t
+        return Result(status, weights, self.scores.copy(), region, metrics,
+                      {k: round(v, 4) for k, v in self.timings.items()}, message)
+
+    # -- the loop --------------------------------------------------------------------------
+
+    def run(self, renderer):
+        s = self.settings
+        levels = self.levels()
+        per_view = len(s.passes)
+        total = (sum(len(d) for d in levels) + (s.refine_views if s.refine else 0)) * per_view
+        done = 0
+        for number, directions in enumerate(levels):
+            for d in directions:
+                self._process(renderer, d, "sampling")
+                done += per_view
+                yield Progress(done, total, f"view {len(self.views)} (level {number}): {len(self.boxes)} boxes")
+            if s.sampling == "DYNAMIC" and self.hit_views() >= s.hit_threshold:
+                break
+        # re-estimate the total now that sampling is over
+        t = time.perf_counter()
+        filtered, info = self._region()
+        self.timings["postprocess"] += time.perf_counter() - t
+        if s.refine and filtered.any():
+            region = filtered > 0
+            dirs = self._refine_directions(region)
+            total = done + len(dirs) * per_view
+            frame = self.positions[region]
+            for d in dirs:
+                self._process(renderer, d, "refine", frame=frame)
+                done += per_view
+                yield Progress(done, total, f"close-up {len(self.views)}: {len(self.boxes)} boxes")
+            t = time.perf_counter()
+            filtered, info = self._region()
+            self.timings["postprocess"] += time.perf_counter() - t
+        self.result = self._finish(filtered, info)
+        yield Progress(total, total, self.result.message)

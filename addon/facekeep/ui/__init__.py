@@ -1,0 +1,1 @@
+"""Blender UI: properties, preferences, operators and panels (registered by the package)."""

@@ -1,0 +1,88 @@
+"""The FaceKeep tab in the 3D View's sidebar."""
+import bpy
+
+
+class _FaceKeepPanel:
+    bl_space_type = 'VIEW_3D'
+    bl_region_type = 'UI'
+    bl_category = "FaceKeep"
+
+
+class VIEW3D_PT_facekeep(_FaceKeepPanel, bpy.types.Panel):
+    bl_label = "FaceKeep"
+
+    def draw(self, context):
+        from .. import native_status
+        layout = self.layout
+        props = context.scene.facekeep
+        mod, msg = native_status()
+        if mod is None:
+            box = layout.box()
+            box.label(text="Native core missing", icon='ERROR')
+            for line in (msg[i:i + 48] for i in range(0, len(msg), 48)):
+                box.label(text=line)
+            return
+        layout.prop(props, "scope")
+        layout.prop(props, "group_name")
+        layout.operator("object.facekeep_detect", icon='USER')
+        obj = context.active_object
+        info = obj.get("facekeep") if obj else None
+        if info:
+            box = layout.box()
+            ok = info.get("status") == "ok"
+            box.label(text="Face found" if ok else "No face found", icon='CHECKMARK' if ok else 'INFO')
+            col = box.column(align=True)
+            col.label(text=f"Confidence: {info.get('confidence', 0):.2f}")
+            col.label(text=f"Boxes: {info.get('boxes', 0)}  Views: {info.get('views', 0)}")
+            col.label(text=f"Face vertices: {info.get('face_vertices', 0)}")
+            col.label(text=f"Time: {info.get('seconds', 0):.1f} s")
+        row = layout.row(align=True)
+        row.prop(props, "decimate_ratio")
+        row.operator("object.facekeep_add_decimate", text="Add Decimate", icon='MOD_DECIM')
+        layout.operator("object.facekeep_review", icon='WPAINT_HLT')
+        row = layout.row(align=True)
+        row.operator("object.facekeep_export_weights", text="Export Weights", icon='EXPORT')
+        row.operator("object.facekeep_export_lod", text="Export LOD", icon='EXPORT')
+
+
+class VIEW3D_PT_facekeep_settings(_FaceKeepPanel, bpy.types.Panel):
+    bl_label = "Settings"
+    bl_parent_id = "VIEW3D_PT_facekeep"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        layout = self.layout
+        props = context.scene.facekeep
+        layout.use_property_split = True
+        layout.prop(props, "engine")
+        col = layout.column(heading="Passes", align=True)
+        col.prop(props, "pass_realistic")
+        col.prop(props, "pass_shading")
+        col.prop(props, "pass_occlusion")
+        layout.prop(props, "sampling")
+        if props.sampling == "FIXED":
+            layout.prop(props, "n_long")
+            layout.prop(props, "n_lat")
+        else:
+            layout.prop(props, "hit_threshold")
+            layout.prop(props, "max_level")
+        layout.prop(props, "refine")
+        layout.prop(props, "resolution")
+        layout.prop(props, "up_axis")
+        col = layout.column(heading="Cascades", align=True)
+        for name in ("cascade_alt2", "cascade_lbp_improved", "cascade_default", "cascade_alt", "cascade_lbp"):
+            col.prop(props, name)
+        layout.prop(props, "importance")
+
+
+classes = (VIEW3D_PT_facekeep, VIEW3D_PT_facekeep_settings)
+
+
+def register():
+    for c in classes:
+        bpy.utils.register_class(c)
+
+
+def unregister():
+    for c in reversed(classes):
+        bpy.utils.unregister_class(c)
