@@ -8,7 +8,7 @@ PACKAGES=(
   libopencv-dev opencv-data libembree-dev libglm-dev
   pybind11-dev python3-dev python3-numpy python3-pytest
   libgtest-dev libgmock-dev libbenchmark-dev
-  blender
+  blender assimp-utils
 )
 
 missing=()

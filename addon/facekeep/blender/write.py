@@ -8,9 +8,12 @@ MODIFIER_NAME = "FaceKeep Decimate"
 # so the face is never a hard lock (Blender's Collapse never collapses an edge touching a
 # vertex whose inverted weight is 0), and penalises an edge by
 # length * (g1 + g2) * factor with factor = DECIMATE_STRENGTH * model height (the quadric
-# cost grows with size squared, the penalty with size times factor).
+# cost grows with size squared, the penalty with size times factor). Measured on the
+# MakeHuman body and the MORSE victim at ratio 0.1: strength 10 keeps 35 % and 50 % of the
+# face-box vertices (plain Decimate: 7.5 % and 3.3 %); a cap of 1.0 locks the face and
+# overshoots the ratio.
 DECIMATE_CAP = 0.9
-DECIMATE_STRENGTH = 1.0
+DECIMATE_STRENGTH = 10.0
 QUANT = 1000  # weights are written in 1/1000 steps: one vertex_groups.add call per step
 
 

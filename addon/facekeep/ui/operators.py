@@ -61,6 +61,10 @@ class OBJECT_OT_facekeep_detect(bpy.types.Operator):
             self._restore()
             self.report({'ERROR'}, f"FaceKeep: {exc}")
             return {'CANCELLED'}
+        except Exception as exc:  # the job has rolled back; say what broke instead of a traceback
+            self._restore()
+            self.report({'ERROR'}, f"FaceKeep failed: {type(exc).__name__}: {exc}")
+            return {'CANCELLED'}
         self._restore()
         self._report_result(context, result)
         return {'FINISHED'}

@@ -1,0 +1,109 @@
+"""Helpers for the tests that run inside `blender --background` (not a test itself)."""
+import json
+import os
+import sys
+
+import bpy
+import numpy as np
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+sys.path.insert(0, os.path.join(ROOT, "addon"))
+SAMPLES = os.environ.get("FACEKEEP_SAMPLES", os.path.join(ROOT, "blend_samples", "cache"))
+
+import facekeep  # noqa: E402
+
+_failures = []
+
+
+def check(cond, message):
+    print(("ok   " if cond else "FAIL ") + message)
+    if not cond:
+        _failures.append(message)
+
+
+def done():
+    if _failures:
+        raise SystemExit(f"{len(_failures)} check(s) failed: " + "; ".join(_failures))
+    print("all checks passed")
+
+
+def register():
+    if not hasattr(bpy.types.Scene, "facekeep"):
+        facekeep.register()
+
+
+def open_sample(name):
+    path = os.path.join(SAMPLES, name + ".blend")
+    if not os.path.exists(path):
+        raise SystemExit(f"sample {path} is missing: run blend_samples/build_samples.py")
+    bpy.ops.wm.open_mainfile(filepath=path)
+    register()
+    return path
+
+
+def manifest(name):
+    with open(os.path.join(ROOT, "blend_samples", "manifest.json")) as f:
+        return next(s for s in json.load(f)["samples"] if s["name"] == name)
+
+
+def select(objects, active=None):
+    for o in bpy.context.view_layer.objects:
+        o.select_set(o in objects)
+    bpy.context.view_layer.objects.active = active or objects[0]
+
+
+def datablocks():
+    """Names of every data-block, per collection of bpy.data."""
+    out = {}
+    for attr in dir(bpy.data):
+        coll = getattr(bpy.data, attr, None)
+        if isinstance(coll, bpy.types.bpy_prop_collection) and attr not in ("window_managers", "screens",
+                                                                             "workspaces"):
+            out[attr] = sorted(i.name for i in coll)
+    return out
+
+
+def diff_datablocks(before, after):
+    changes = []
+    for k in set(before) | set(after):
+        b, a = set(before.get(k, [])), set(after.get(k, []))
+        if a - b:
+            changes.append(f"{k}: new {sorted(a - b)}")
+        if b - a:
+            changes.append(f"{k}: gone {sorted(b - a)}")
+    return changes
+
+
+def world_arrays(objects):
+    dg = bpy.context.evaluated_depsgraph_get()
+    pos, nor = [], []
+    for o in objects:
+        ev = o.evaluated_get(dg)
+        me = ev.to_mesh()
+        c = np.empty(len(me.vertices) * 3, np.float32)
+        n = np.empty(len(me.vertices) * 3, np.float32)
+        me.vertices.foreach_get("co", c)
+        me.vertices.foreach_get("normal", n)
+        m = np.array(ev.matrix_world)
+        pos.append(c.reshape(-1, 3) @ m[:3, :3].T + m[:3, 3])
+        nor.append(n.reshape(-1, 3) @ m[:3, :3].T)
+        ev.to_mesh_clear()
+    return np.concatenate(pos), np.concatenate(nor)
+
+
+def group_weights(objects, name):
+    from facekeep.blender.write import group_weights as gw
+    return np.concatenate([gw(o, name) for o in objects])
+
+
+def face_metrics(objects, name, box):
+    """precision: share of importance inside the face box; recall: share of the box's
+    front-facing vertices with importance >= 0.25 (the evaluation's definitions)."""
+    pos, nor = world_arrays(objects)
+    w = group_weights(objects, name)
+    lo, hi = np.array(box["min"]), np.array(box["max"])
+    inside = ((pos >= lo) & (pos <= hi)).all(1)
+    front = inside & (nor[:, 1] < -0.2)
+    precision = float(w[inside].sum() / max(w.sum(), 1e-9))
+    recall = float((w[front] >= 0.25).mean()) if front.any() else 0.0
+    return precision, recall, w, pos, inside
