@@ -39,12 +39,10 @@ if(FACEKEEP_BUILD_PYTHON)
 
   # an add-on zip a user installs from Blender's preferences
   set(FACEKEEP_ZIP ${PROJECT_BINARY_DIR}/facekeep-addon-${PROJECT_VERSION}.zip)
+  # (a custom target is always out of date: the zip is re-made on every build)
   add_custom_target(addon_zip ALL
-    COMMAND ${CMAKE_COMMAND} -E rm -f ${FACEKEEP_ZIP}
-    COMMAND ${CMAKE_COMMAND} -E tar cf ${FACEKEEP_ZIP} --format=zip facekeep
-    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/addon
+    COMMAND ${Python_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/make_zip.py ${FACEKEEP_ADDON_DIR} ${FACEKEEP_ZIP}
     DEPENDS _native
-    COMMENT "Packing the add-on into ${FACEKEEP_ZIP}"
     VERBATIM)
 endif()
 
