@@ -130,14 +130,20 @@ class BlenderRenderer:
             nt.nodes.clear()
             ao = nt.nodes.new("ShaderNodeAmbientOcclusion")
             ao.samples = 16
-            ao.inputs["Distance"].default_value = 0.1 * self.radius
+            ao.inputs["Distance"].default_value = 0.3 * self.radius
+            # raw AO of a face is nearly white (its creases are small): a power curve gives
+            # the cascades contrast to work with
+            power = nt.nodes.new("ShaderNodeMath")
+            power.operation = 'POWER'
+            power.inputs[1].default_value = 3.0
             emit = nt.nodes.new("ShaderNodeEmission")
             geo = nt.nodes.new("ShaderNodeNewGeometry")
             mix = nt.nodes.new("ShaderNodeMixShader")
             dark = nt.nodes.new("ShaderNodeBackground")  # back faces: the flat world colour
             dark.inputs["Color"].default_value = (0.05, 0.05, 0.05, 1)
             out = nt.nodes.new("ShaderNodeOutputMaterial")
-            nt.links.new(ao.outputs["AO"], emit.inputs["Color"])
+            nt.links.new(ao.outputs["AO"], power.inputs[0])
+            nt.links.new(power.outputs["Value"], emit.inputs["Color"])
             nt.links.new(geo.outputs["Backfacing"], mix.inputs["Fac"])
             nt.links.new(emit.outputs["Emission"], mix.inputs[1])
             nt.links.new(dark.outputs["Background"], mix.inputs[2])
