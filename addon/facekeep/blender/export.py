@@ -4,13 +4,7 @@ import os
 import bpy
 
 from ..core.errors import FaceKeepError
-
-
-def _fix_numpy_bool():
-    # Debian's Blender 3.4 glTF add-on still uses np.bool, removed in numpy 1.24
-    import numpy as np
-    if not hasattr(np, "bool"):
-        np.bool = bool
+from .compat import fix_numpy_bool
 
 
 def export_lod(context, objects, path, fmt):
@@ -31,7 +25,7 @@ def export_lod(context, objects, path, fmt):
             o.select_set(True)
         view_layer.objects.active = objects[0]
         if fmt == "GLB":
-            _fix_numpy_bool()
+            fix_numpy_bool()
             res = bpy.ops.export_scene.gltf(filepath=tmp, export_format='GLB', use_selection=True,
                                             export_apply=True)
         elif fmt == "FBX":

@@ -5,7 +5,9 @@ own camera, world, lights and render settings. Every data-block created here is
 recorded and removed again by close(), also after an error or a cancel, and so is
 the "Render Result" image when it did not exist before.
 """
+import contextlib
 import os
+import sys
 import tempfile
 
 import bpy
@@ -17,6 +19,26 @@ from ..core.images import read_bmp
 from ..core.pipeline import RenderedView
 
 ENGINE_IDS = {"WORKBENCH": "BLENDER_WORKBENCH", "EEVEE": "BLENDER_EEVEE", "CYCLES": "CYCLES"}
+
+
+@contextlib.contextmanager
+def quiet_stdout():
+    """Blender prints "Saved: ..." for every still it writes; a batch over a thousand files
+    does not need 50 000 of those lines on its terminal."""
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+    except (OSError, ValueError):
+        yield
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
 
 
 def _unique(collection, base):
@@ -162,6 +184,9 @@ class BlenderRenderer:
             sc.render.engine = 'BLENDER_WORKBENCH'
             sh.color_type = 'SINGLE'
             sh.single_color = (0.8, 0.8, 0.8)
+        elif pass_name == "weights":  # the evaluation's heat map: the active colour attribute
+            sc.render.engine = 'BLENDER_WORKBENCH'
+            sh.color_type = 'VERTEX'
         elif pass_name == "occlusion":
             sc.render.engine = 'CYCLES'
             sc.view_layers[0].material_override = self._occlusion_material()
@@ -195,7 +220,8 @@ class BlenderRenderer:
     def render(self, direction, pass_name, frame=None):
         self._set_pass(pass_name)
         self._place_camera(direction, frame)
-        res = bpy.ops.render.render(write_still=True, scene=self.scene.name)
+        with quiet_stdout():
+            res = bpy.ops.render.render(write_still=True, scene=self.scene.name)
         if 'FINISHED' not in res:
             raise FaceKeepError(f"Blender could not render the {pass_name} pass")
         image = read_bmp(self.path)

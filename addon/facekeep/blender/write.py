@@ -8,12 +8,16 @@ MODIFIER_NAME = "FaceKeep Decimate"
 # so the face is never a hard lock (Blender's Collapse never collapses an edge touching a
 # vertex whose inverted weight is 0), and penalises an edge by
 # length * (g1 + g2) * factor with factor = DECIMATE_STRENGTH * model height (the quadric
-# cost grows with size squared, the penalty with size times factor). Measured on the
-# MakeHuman body and the MORSE victim at ratio 0.1: strength 10 keeps 35 % and 50 % of the
-# face-box vertices (plain Decimate: 7.5 % and 3.3 %); a cap of 1.0 locks the face and
-# overshoots the ratio.
+# cost grows with size squared, the penalty with size times factor, so a character in
+# centimetres behaves like one in metres). The penalty is added to the quadric cost: a
+# strength that dominates it makes the face's own collapses geometry-blind. Measured at
+# ratio 0.1 (face / body mean error against plain Decimate; `evaluate` shows the table):
+#   strength      1            3            10           30
+#   MakeHuman     0.60 / 3.4   0.62 / 4.6   0.68 / 6.7   0.66 / 9.1
+#   MORSE victim  0.40 / 1.25  0.29 / 1.63  0.20 / 2.22  0.18 / 3.37
+# 3 is the compromise; a cap of 1.0 locks the face and overshoots the ratio.
 DECIMATE_CAP = 0.9
-DECIMATE_STRENGTH = 10.0
+DECIMATE_STRENGTH = 3.0
 QUANT = 1000  # weights are written in 1/1000 steps: one vertex_groups.add call per step
 
 

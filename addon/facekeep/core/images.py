@@ -25,3 +25,55 @@ def read_bmp(path):
     if height > 0:  # stored bottom-up
         img = img[::-1]
     return np.ascontiguousarray(img)
+
+
+def encode_png(img):
+    """(H, W, 3) or (H, W) uint8 -> PNG bytes (no filter, zlib level 6)."""
+    import zlib
+    img = np.ascontiguousarray(img, np.uint8)
+    if img.ndim == 2:
+        img = np.repeat(img[:, :, None], 3, axis=2)
+    h, w = img.shape[:2]
+    raw = b"".join(b"\x00" + img[y].tobytes() for y in range(h))
+
+    def chunk(tag, data):
+        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF)
+
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b""))
+
+
+def gray(img):
+    img = np.asarray(img, np.float64)
+    return img if img.ndim == 2 else img[:, :, :3] @ np.array([0.299, 0.587, 0.114])
+
+
+def ssim(a, b):
+    """Mean structural similarity (Wang et al. 2004: 11x11 Gaussian window, sigma 1.5,
+    K1 = 0.01, K2 = 0.03, L = 255) of two gray or RGB images of one size."""
+    a, b = gray(a), gray(b)
+    if a.shape != b.shape or min(a.shape) < 11:
+        raise FaceKeepError(f"ssim needs two images of one size >= 11 px, got {a.shape} and {b.shape}")
+    x = np.arange(11) - 5
+    g = np.exp(-x * x / (2 * 1.5 ** 2))
+    g /= g.sum()
+
+    def blur(m):  # separable 'valid' convolution
+        m = np.apply_along_axis(lambda r: np.convolve(r, g, "valid"), 1, m)
+        return np.apply_along_axis(lambda c: np.convolve(c, g, "valid"), 0, m)
+
+    c1, c2 = (0.01 * 255) ** 2, (0.03 * 255) ** 2
+    mu_a, mu_b = blur(a), blur(b)
+    saa, sbb, sab = blur(a * a) - mu_a ** 2, blur(b * b) - mu_b ** 2, blur(a * b) - mu_a * mu_b
+    s = ((2 * mu_a * mu_b + c1) * (2 * sab + c2)) / ((mu_a ** 2 + mu_b ** 2 + c1) * (saa + sbb + c2))
+    return float(s.mean())
+
+
+def heat_colors(w):
+    """Importance in [0, 1] -> RGB in [0, 1]: blue (0), green, yellow, red (1)."""
+    w = np.clip(np.asarray(w, np.float32), 0, 1)[:, None]
+    stops = np.array([[0.1, 0.2, 0.8], [0.1, 0.8, 0.3], [0.95, 0.85, 0.1], [0.9, 0.1, 0.1]], np.float32)
+    t = w * 3
+    i = np.minimum(t.astype(int), 2)
+    f = t - i
+    return stops[i[:, 0]] * (1 - f) + stops[i[:, 0] + 1] * f

@@ -1,0 +1,164 @@
+"""The batch worker: import one file after another, detect, save and export, report.
+
+Every output is written under a temporary name and renamed when complete; an
+input that fails gets an error report and none of its outputs are left behind.
+The input file itself is only ever read.
+"""
+import os
+import sys
+import tempfile
+import time
+import traceback
+import zipfile
+
+import bpy
+
+from ..core import batch as core_batch
+from ..core.errors import FaceKeepError
+from . import export, write
+from .compat import fix_numpy_bool
+from .job import DetectJob
+
+
+def _check(result, what):
+    if 'FINISHED' not in result:
+        raise FaceKeepError(f"the {what} importer did not finish ({', '.join(result)})")
+
+
+def import_input(path, tmp):
+    """Load `path` into a fresh session; returns nothing, raises FaceKeepError when it fails."""
+    if not os.path.isfile(path):
+        raise FaceKeepError(f"{path}: no such file")
+    ext = os.path.splitext(path)[1].lower()
+    try:
+        if ext == ".blend":
+            bpy.ops.wm.open_mainfile(filepath=path, load_ui=False)
+            return
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        if ext in (".glb", ".gltf"):
+            fix_numpy_bool()
+            _check(bpy.ops.import_scene.gltf(filepath=path), "glTF")
+        elif ext == ".fbx":
+            _check(bpy.ops.import_scene.fbx(filepath=path), "FBX")
+        elif ext == ".obj":
+            _check(bpy.ops.wm.obj_import(filepath=path), "OBJ")
+        elif ext == ".dae":
+            _check(bpy.ops.wm.collada_import(filepath=path), "COLLADA")
+        elif ext == ".zae":
+            with zipfile.ZipFile(path) as z:
+                z.extractall(tmp)
+            dae = [os.path.join(r, f) for r, _, fs in os.walk(tmp) for f in fs if f.lower().endswith(".dae")]
+            if not dae:
+                raise FaceKeepError(f"{path}: the .zae archive holds no .dae file")
+            _check(bpy.ops.wm.collada_import(filepath=dae[0]), "COLLADA")
+        elif ext == ".stl":
+            _check(bpy.ops.import_mesh.stl(filepath=path), "STL")
+        elif ext == ".ply":
+            _check(bpy.ops.import_mesh.ply(filepath=path), "PLY")
+        else:
+            raise FaceKeepError(f"{path}: unsupported file type {ext}")
+    except RuntimeError as exc:  # Blender's own error report, e.g. a corrupt file
+        raise FaceKeepError(f"{os.path.basename(path)} could not be read: {str(exc).strip()}") from None
+    except (zipfile.BadZipFile, UnicodeDecodeError, ValueError, KeyError) as exc:
+        raise FaceKeepError(f"{os.path.basename(path)} could not be read: {exc}") from None
+
+
+def character(names):
+    scene_objs = bpy.context.view_layer.objects
+    if names:
+        missing = [n for n in names if n not in scene_objs]
+        if missing:
+            raise FaceKeepError(f"no object named {', '.join(missing)} in the file")
+        objs = [scene_objs[n] for n in names]
+    else:
+        objs = [o for o in scene_objs if o.type == 'MESH']
+    objs = [o for o in objs if o.type == 'MESH']
+    if not objs:
+        raise FaceKeepError("the file holds no mesh object")
+    return objs
+
+
+def _save_blend(path):
+    tmp = path + ".part.blend"
+    try:
+        bpy.ops.wm.save_as_mainfile(filepath=tmp, copy=True, compress=True)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def process(path, name, args, settings, out_dir):
+    """One input; returns its report (status ok or no_face). Raises on failure."""
+    t0 = time.perf_counter()
+    outputs = []
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            t = time.perf_counter()
+            import_input(path, tmp)
+            bpy.context.preferences.filepaths.save_version = 0
+            load_seconds = time.perf_counter() - t
+            objs = character(args.objects)
+            job = DetectJob(bpy.context, settings, objects=objs)
+            result = job.run(report=lambda m: None)
+            timings = dict(result.timings, load=round(load_seconds, 4))
+            if args.decimate is not None:
+                t = time.perf_counter()
+                height = write.model_height(objs, settings.up)
+                for o in objs:
+                    write.add_decimate(o, settings.group_name, args.decimate, height)
+                timings["decimate"] = round(time.perf_counter() - t, 4)
+            t = time.perf_counter()
+            blend = os.path.join(out_dir, name + ".blend")
+            _save_blend(blend)
+            outputs.append(blend)
+            for fmt in args.export:
+                if fmt == "weights":
+                    target = os.path.join(out_dir, name + ".weights")
+                    tmpw = target + ".part"
+                    write.write_weights_file(tmpw, [(o.name, write.group_weights(o, settings.group_name))
+                                                    for o in objs], settings.importance)
+                    os.replace(tmpw, target)
+                else:
+                    target = export.export_lod(bpy.context, objs, os.path.join(out_dir, name + "." + fmt),
+                                               fmt.upper())
+                outputs.append(target)
+            timings["save"] = round(time.perf_counter() - t, 4)
+    except BaseException:
+        for f in outputs:
+            if os.path.exists(f):
+                os.remove(f)
+        raise
+    per_object = []
+    for o in objs:
+        w = write.group_weights(o, settings.group_name)
+        per_object.append({"name": o.name, "vertices": len(w), "face_vertices": int((w >= 0.5).sum())})
+    m = result.metrics
+    timings["total"] = round(time.perf_counter() - t0, 4)
+    return {"input": os.path.abspath(path), "name": name, "status": result.status, "message": result.message,
+            "objects": per_object, "views": m["views"], "renders": m["renders"], "boxes": m["boxes"],
+            "confidence": m["confidence"], "biased_max_score": m["biased_max_score"], "metrics": m,
+            "seconds": timings, "settings": settings.to_dict(), "outputs": outputs}
+
+
+def run_worker(args):
+    settings = core_batch.settings_from(args)
+    names = dict(zip(args.inputs, core_batch.output_names(args.inputs)))
+    os.makedirs(args.output_dir, exist_ok=True)
+    total = os.environ.get("FACEKEEP_BATCH_TOTAL", str(len(args.inputs)))
+    for path in args.inputs:
+        name = names[path]
+        t = time.perf_counter()
+        try:
+            report = process(path, name, args, settings, args.output_dir)
+        except FaceKeepError as exc:
+            report = {"input": os.path.abspath(path), "name": name, "status": "error", "message": str(exc)}
+        except Exception as exc:  # anything else: report it with its cause, go on with the next file
+            report = {"input": os.path.abspath(path), "name": name, "status": "error",
+                      "message": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()}
+        core_batch.write_json_atomic(core_batch.report_path(args.output_dir, name), report)
+        conf = report.get("confidence")
+        extra = f" confidence {conf:.2f}" if conf is not None else ""
+        print(f"[facekeep] {report['status']:7s} {os.path.basename(path)} ({time.perf_counter() - t:.1f} s)"
+              f"{extra}: {report['message']} [of {total}]", file=sys.stderr, flush=True)
+    return 0

@@ -1,0 +1,239 @@
+"""The evaluation command: plain Decimate against FaceKeep-driven Decimate on the samples.
+
+For each sample with a ground-truth face box and each ratio, decimate twice with
+Blender's Decimate modifier and measure triangles, face and body error, face image
+error and the detection's precision and recall (definitions in core/report.py).
+Writes DIR/report.json and a self-contained DIR/report.html with pictures.
+"""
+import json
+import os
+import platform
+import sys
+import time
+import traceback
+
+import bpy
+import numpy as np
+from mathutils.bvhtree import BVHTree
+
+from ..core import batch as core_batch
+from ..core import report as rep
+from ..core.errors import FaceKeepError
+from ..core.images import heat_colors, ssim
+from . import scene_io, write
+from .job import DetectJob
+from .render import BlenderRenderer
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
+FRONT = np.array([0.0, -1.0, 0.0])
+STRENGTHS = (1.0, 3.0, 10.0, 30.0, 100.0)
+
+
+def _world(objects):
+    dg = bpy.context.evaluated_depsgraph_get()
+    pos, nor, tris, start = [], [], [], 0
+    for o in objects:
+        ev = o.evaluated_get(dg)
+        me = ev.to_mesh()
+        try:
+            n = len(me.vertices)
+            co = np.empty(n * 3, np.float32)
+            no = np.empty(n * 3, np.float32)
+            me.vertices.foreach_get("co", co)
+            me.vertices.foreach_get("normal", no)
+            me.calc_loop_triangles()
+            t = np.empty(len(me.loop_triangles) * 3, np.int32)
+            me.loop_triangles.foreach_get("vertices", t)
+        finally:
+            ev.to_mesh_clear()
+        m = np.array(ev.matrix_world)
+        pos.append(co.reshape(-1, 3) @ m[:3, :3].T + m[:3, 3])
+        nor.append(no.reshape(-1, 3) @ m[:3, :3].T)
+        tris.append(t.reshape(-1, 3) + start)
+        start += n
+    return np.concatenate(pos), np.concatenate(nor), np.concatenate(tris)
+
+
+def _distances(points, lod_pos, lod_tris):
+    tree = BVHTree.FromPolygons(lod_pos.astype(float).tolist(), lod_tris.astype(int).tolist())
+    out = np.empty(len(points))
+    for i, p in enumerate(points.astype(float).tolist()):
+        hit = tree.find_nearest(p)
+        out[i] = hit[3] if hit[0] is not None else np.inf
+    return out
+
+
+def _crop(view, box, shape):
+    lo, hi = np.array(box["min"]), np.array(box["max"])
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    h, w = shape[:2]
+    clip = np.c_[corners, np.ones(8)] @ (view.projection.astype(float) @ view.view.astype(float)).T
+    ndc = clip[:, :2] / clip[:, 3:4]
+    px = (ndc[:, 0] + 1) / 2 * w
+    py = (1 - ndc[:, 1]) / 2 * h
+    x0, x1 = int(max(0, px.min())), int(min(w, np.ceil(px.max())))
+    y0, y1 = int(max(0, py.min())), int(min(h, np.ceil(py.max())))
+    return slice(y0, y1), slice(x0, x1)
+
+
+def _face_frame(box, scale=1.3):
+    lo, hi = np.array(box["min"]), np.array(box["max"])
+    c, half = (lo + hi) / 2, (hi - lo) / 2 * scale
+    return np.array([c + half * np.array([sx, sy, sz]) for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+
+
+def _decimate(objects, mode, ratio, settings, height, strength=None):
+    """Add the plain or FaceKeep modifier to every object; returns a function that removes them."""
+    mods = []
+    for o in objects:
+        if mode == "plain":
+            m = o.modifiers.new("plain Decimate", 'DECIMATE')
+            m.decimate_type = 'COLLAPSE'
+            m.ratio = ratio
+            m.use_collapse_triangulate = False
+        else:
+            old = write.DECIMATE_STRENGTH
+            if strength is not None:
+                write.DECIMATE_STRENGTH = strength
+            try:
+                m = write.add_decimate(o, settings.group_name, ratio, height)
+            finally:
+                write.DECIMATE_STRENGTH = old
+        mods.append((o, m))
+
+    def remove():
+        for o, m in mods:
+            o.modifiers.remove(m)
+    return remove
+
+
+def _measure(objects, pos, inside, height, renderer=None, closeup=None, original=None, crop=None):
+    lod_pos, _, lod_tris = _world(objects)
+    d = _distances(pos, lod_pos, lod_tris)
+    out = {"triangles": int(len(lod_tris)), "face_error": rep.error_stats(d[inside], height),
+           "body_error": rep.error_stats(d[~inside], height)}
+    image = None
+    if renderer is not None:
+        image = renderer.render(FRONT, "shading", closeup).image
+        out["face_image_error"] = round(1.0 - ssim(original[crop], image[crop]), 4)
+    return out, image
+
+
+def _heat_image(objects, weights_per_object, renderer, pos, box):
+    layers = []
+    for o, w in weights_per_object:
+        a = o.data.color_attributes.new("FaceKeep heat", 'FLOAT_COLOR', 'POINT')
+        cols = np.c_[heat_colors(w), np.ones(len(w), np.float32)]
+        a.data.foreach_set("color", cols.ravel())
+        o.data.color_attributes.active_color = a
+        layers.append((o, a))
+    try:
+        full = renderer.render(FRONT, "weights").image
+        face = renderer.render(FRONT, "weights", _face_frame(box, 1.8) if box else None).image
+    finally:
+        for o, a in layers:
+            o.data.color_attributes.remove(a)
+    return np.hstack([full, face])
+
+
+def evaluate_sample(name, entry, path, settings, ratios):
+    t0 = time.perf_counter()
+    bpy.ops.wm.open_mainfile(filepath=path, load_ui=False)
+    objects = [o for o in bpy.context.view_layer.objects if o.type == 'MESH']
+    pos, nor, _ = _world(objects)
+    height = float(pos[:, 2].max() - pos[:, 2].min())
+    box = entry.get("face_box")
+    job = DetectJob(bpy.context, settings, objects=objects)
+    result = job.run(report=lambda m: None)
+    weights = np.concatenate([write.group_weights(o, settings.group_name) for o in objects])
+    det = {"status": result.status, "confidence": result.metrics["confidence"], "boxes": result.metrics["boxes"],
+           "views": result.metrics["views"], "seconds": round(time.perf_counter() - t0, 2),
+           "biased_max_score": result.metrics["biased_max_score"], "timings": result.timings}
+    sample = {"name": name, "title": entry.get("title", name), "detection": det, "ratios": [], "height": height}
+    pictures = {"closeups": {}}
+    shown = scene_io.rendered_objects(bpy.context)
+    with BlenderRenderer(shown, pos, type(settings)(resolution=384)) as renderer:
+        per_object = [(o, write.group_weights(o, settings.group_name)) for o in objects]
+        pictures["heat"] = _heat_image(objects, per_object, renderer, pos, box)
+        if box is None:  # a negative: detection only
+            return sample, pictures
+        det["quality"] = rep.detection_quality(pos, nor, weights, box)
+        inside = rep.inside_box(pos, box)
+        closeup = _face_frame(box)
+        original = renderer.render(FRONT, "shading", closeup)
+        crop = _crop(original, box, original.image.shape)
+        for ratio in ratios:
+            row = {"ratio": ratio}
+            imgs = [original.image]
+            for mode in ("plain", "facekeep"):
+                remove = _decimate(objects, mode, ratio, settings, height)
+                try:
+                    row[mode], img = _measure(objects, pos, inside, height, renderer, closeup, original.image, crop)
+                finally:
+                    remove()
+                imgs.append(img)
+            p, k = row["plain"], row["facekeep"]
+            row["face_error_ratio"] = round(k["face_error"]["mean"] / p["face_error"]["mean"], 4) \
+                if p["face_error"]["mean"] > 0 else None
+            row["body_error_ratio"] = round(k["body_error"]["mean"] / p["body_error"]["mean"], 4) \
+                if p["body_error"]["mean"] > 0 else None
+            sample["ratios"].append(row)
+            pictures["closeups"][ratio] = imgs
+        # the mapping's trade-off: face against body error for several strengths at one ratio
+        ratio = 0.1 if 0.1 in ratios else ratios[len(ratios) // 2]
+        plain = next(r["plain"] for r in sample["ratios"] if r["ratio"] == ratio)
+        rows = []
+        for strength in STRENGTHS:
+            remove = _decimate(objects, "facekeep", ratio, settings, height, strength)
+            try:
+                m, _ = _measure(objects, pos, inside, height)
+            finally:
+                remove()
+            rows.append({"strength": strength, "face_error": m["face_error"]["mean"],
+                         "body_error": m["body_error"]["mean"],
+                         "face_ratio": round(m["face_error"]["mean"] / max(plain["face_error"]["mean"], 1e-12), 4),
+                         "body_ratio": round(m["body_error"]["mean"] / max(plain["body_error"]["mean"], 1e-12), 4),
+                         "triangles": m["triangles"]})
+        sample["tradeoff"] = {"ratio": ratio, "default_strength": write.DECIMATE_STRENGTH, "rows": rows}
+    sample["seconds"] = round(time.perf_counter() - t0, 2)
+    return sample, pictures
+
+
+def run_evaluate(args):
+    settings = core_batch.settings_from(args)
+    samples_dir = args.samples_dir or os.path.join(ROOT, "blend_samples", "cache")
+    with open(os.path.join(ROOT, "blend_samples", "manifest.json")) as f:
+        manifest = {s["name"]: s for s in json.load(f)["samples"]}
+    os.makedirs(args.output_dir, exist_ok=True)
+    samples, pictures, failed = [], {}, 0
+    for name in args.samples:
+        t = time.perf_counter()
+        entry = manifest.get(name)
+        path = os.path.join(samples_dir, name + ".blend")
+        try:
+            if entry is None:
+                raise FaceKeepError(f"{name} is not in blend_samples/manifest.json")
+            if not os.path.exists(path):
+                raise FaceKeepError(f"{path} is missing: run blend_samples/build_samples.py")
+            sample, pics = evaluate_sample(name, entry, path, settings, sorted(args.ratios, reverse=True))
+            samples.append(sample)
+            pictures[name] = pics
+            status = sample["detection"]["status"]
+        except Exception as exc:  # one broken sample must not stop the report
+            failed += 1
+            samples.append({"name": name, "error": f"{type(exc).__name__}: {exc}", "detection": {},
+                            "traceback": traceback.format_exc()})
+            status = "error"
+        print(f"[facekeep] evaluate {name}: {status} ({time.perf_counter() - t:.1f} s)", file=sys.stderr, flush=True)
+    report = {"command": "evaluate", "ratios": list(args.ratios), "settings": settings.to_dict(),
+              "decimate": {"cap": write.DECIMATE_CAP, "strength": write.DECIMATE_STRENGTH},
+              "machine": f"{platform.node()} · {os.cpu_count()} cores · Blender {bpy.app.version_string}",
+              "samples": samples}
+    core_batch.write_json_atomic(os.path.join(args.output_dir, "report.json"), report)
+    html_path = os.path.join(args.output_dir, "report.html")
+    tmp = html_path + ".part"
+    with open(tmp, "w") as f:
+        f.write(rep.render_html(report, pictures))
+    os.replace(tmp, html_path)
+    print(f"[facekeep] report: {html_path}", file=sys.stderr, flush=True)
+    return 1 if failed else 0

@@ -1,0 +1,170 @@
+"""Quality measures and the evaluation report (no bpy).
+
+Definitions (blend_samples/manifest.json holds the ground-truth face boxes):
+- precision: share of all importance that lies on vertices inside the face box;
+- recall: share of the face box's front-facing vertices (normal . front < -0.2 for
+  the samples' -Y front) with importance >= 0.25;
+- face / body error: distance from the original's face-box vertices / all other
+  vertices to the LOD surface, mean and max, over the model height;
+- face image error: 1 - SSIM between close-ups of the original and the LOD
+  (untextured, same camera) over the face box's projection.
+"""
+import base64
+import html
+import math
+
+import numpy as np
+
+from .images import encode_png
+
+
+def inside_box(positions, box):
+    lo, hi = np.asarray(box["min"]), np.asarray(box["max"])
+    return ((positions >= lo) & (positions <= hi)).all(axis=1)
+
+
+def detection_quality(positions, normals, weights, box, front=(0.0, -1.0, 0.0)):
+    inside = inside_box(positions, box)
+    facing = inside & (normals @ np.asarray(front) > 0.2)
+    total = float(weights.sum())
+    precision = float(weights[inside].sum() / total) if total > 0 else 0.0
+    recall = float((weights[facing] >= 0.25).mean()) if facing.any() else 0.0
+    return {"precision": round(precision, 4), "recall": round(recall, 4),
+            "face_box_vertices": int(inside.sum()), "front_facing_face_vertices": int(facing.sum())}
+
+
+def error_stats(distances, height):
+    if len(distances) == 0:
+        return {"mean": 0.0, "max": 0.0}
+    return {"mean": round(float(np.mean(distances) / height), 7), "max": round(float(np.max(distances) / height), 7)}
+
+
+def data_uri(img):
+    return "data:image/png;base64," + base64.b64encode(encode_png(img)).decode()
+
+
+def svg_plot(series, title, xlabel="ratio (share of triangles kept)", ylabel="mean error / model height",
+             width=460, height=300):
+    """A small line plot: series = [(label, colour, dash, [(x, y), ...])], log-scaled y."""
+    pts = [p for _, _, _, s in series for p in s if p[1] > 0]
+    if not pts:
+        return "<p>(no data)</p>"
+    xs = [p[0] for p in pts]
+    ys = [math.log10(p[1]) for p in pts]
+    x0, x1 = min(xs), max(xs)
+    y0, y1 = math.floor(min(ys)), math.ceil(max(ys))
+    if x1 == x0:
+        x1 = x0 + 1
+    if y1 == y0:
+        y1 = y0 + 1
+    L, R, T, B = 60, 130, 28, 42
+    W, H = width - L - R, height - T - B
+
+    def px(x):
+        return L + (x - x0) / (x1 - x0) * W
+
+    def py(y):
+        return T + H - (math.log10(y) - y0) / (y1 - y0) * H
+
+    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" font-family="sans-serif" '
+           f'font-size="11"><text x="{L}" y="16" font-size="13">{html.escape(title)}</text>',
+           f'<rect x="{L}" y="{T}" width="{W}" height="{H}" fill="none" stroke="#999"/>']
+    for e in range(y0, y1 + 1):
+        y = T + H - (e - y0) / (y1 - y0) * H
+        out.append(f'<line x1="{L}" x2="{L + W}" y1="{y:.1f}" y2="{y:.1f}" stroke="#eee"/>'
+                   f'<text x="{L - 6}" y="{y + 4:.1f}" text-anchor="end">1e{e}</text>')
+    for x in sorted(set(xs)):
+        out.append(f'<text x="{px(x):.1f}" y="{T + H + 14}" text-anchor="middle">{x:g}</text>')
+    out.append(f'<text x="{L + W / 2}" y="{height - 6}" text-anchor="middle">{html.escape(xlabel)}</text>'
+               f'<text x="14" y="{T + H / 2}" transform="rotate(-90 14 {T + H / 2})" text-anchor="middle">'
+               f'{html.escape(ylabel)}</text>')
+    for i, (label, colour, dash, s) in enumerate(series):
+        s = sorted(p for p in s if p[1] > 0)
+        if not s:
+            continue
+        d = " ".join(f"{'M' if j == 0 else 'L'}{px(x):.1f},{py(y):.1f}" for j, (x, y) in enumerate(s))
+        out.append(f'<path d="{d}" fill="none" stroke="{colour}" stroke-width="2" stroke-dasharray="{dash}"/>')
+        for x, y in s:
+            out.append(f'<circle cx="{px(x):.1f}" cy="{py(y):.1f}" r="3" fill="{colour}"/>')
+        ly = T + 10 + 16 * i
+        out.append(f'<line x1="{L + W + 10}" x2="{L + W + 34}" y1="{ly}" y2="{ly}" stroke="{colour}" '
+                   f'stroke-width="2" stroke-dasharray="{dash}"/><text x="{L + W + 38}" y="{ly + 4}">'
+                   f'{html.escape(label)}</text>')
+    out.append("</svg>")
+    return "".join(out)
+
+
+CSS = """body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222;line-height:1.4}
+table{border-collapse:collapse;margin:0.5em 0 1.5em}td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}
+th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}img{border:1px solid #ddd;margin:2px}
+.good{color:#080}.bad{color:#b00}figure{display:inline-block;margin:0 8px 8px 0;text-align:center}
+figcaption{font-size:12px;color:#555}.note{color:#555;font-size:13px}"""
+
+
+def _f(x, digits=4):
+    return "–" if x is None else f"{x:.{digits}g}"
+
+
+def render_html(report, pictures):
+    """report: the evaluation's report.json data; pictures: per sample name a dict with
+    'heat' (image), 'closeups' {ratio: (original, plain, facekeep)}."""
+    parts = ["<!doctype html><html><head><meta charset='utf-8'><title>FaceKeep evaluation</title>"
+             f"<style>{CSS}</style></head><body><h1>FaceKeep evaluation</h1>",
+             "<p>Every sample is decimated twice with Blender's Decimate modifier (Collapse) at each ratio: "
+             "<b>plain</b>, and <b>FaceKeep</b> (driven by the detected face weights). Errors are distances from "
+             "the original's vertices to the LOD surface over the model height; the face image error is "
+             "1 − SSIM between untextured close-ups of the original and the LOD.</p>",
+             f"<p class='note'>{html.escape(report.get('machine', ''))}</p>"]
+    for s in report["samples"]:
+        name = s["name"]
+        pics = pictures.get(name, {})
+        det = s["detection"]
+        parts.append(f"<h2>{html.escape(s.get('title', name))}</h2>")
+        if s.get("error"):
+            parts.append(f"<p class='bad'>error: {html.escape(s['error'])}</p>")
+            continue
+        q = det.get("quality", {})
+        parts.append(f"<p>Detection: <b>{html.escape(det['status'])}</b>, confidence {det['confidence']:.2f}, "
+                     f"precision {_f(q.get('precision'), 3)}, recall {_f(q.get('recall'), 3)}, "
+                     f"{det['boxes']} boxes in {det['views']} views, {det['seconds']:.1f} s.</p>")
+        if "heat" in pics:
+            parts.append(f"<figure><img src='{data_uri(pics['heat'])}'><figcaption>importance (blue 0 → red 1)"
+                         "</figcaption></figure>")
+        rows = ["<table><tr><th>ratio</th><th>triangles plain / FaceKeep</th><th>face error mean plain</th>"
+                "<th>face error mean FaceKeep</th><th>face ratio</th><th>body error mean plain</th>"
+                "<th>body error mean FaceKeep</th><th>body ratio</th><th>face image error plain</th>"
+                "<th>face image error FaceKeep</th></tr>"]
+        for r in s["ratios"]:
+            p, k = r["plain"], r["facekeep"]
+            fr, br = r["face_error_ratio"], r["body_error_ratio"]
+            rows.append(f"<tr><td>{r['ratio']:g}</td><td>{p['triangles']} / {k['triangles']}</td>"
+                        f"<td>{_f(p['face_error']['mean'])}</td><td>{_f(k['face_error']['mean'])}</td>"
+                        f"<td class='{'good' if fr is not None and fr <= 0.5 else 'bad'}'>{_f(fr, 3)}</td>"
+                        f"<td>{_f(p['body_error']['mean'])}</td><td>{_f(k['body_error']['mean'])}</td>"
+                        f"<td>{_f(br, 3)}</td><td>{_f(p['face_image_error'], 3)}</td>"
+                        f"<td>{_f(k['face_image_error'], 3)}</td></tr>")
+        rows.append("</table>")
+        parts.extend(rows)
+        series = [("face, plain", "#c33", "6 3", [(r["ratio"], r["plain"]["face_error"]["mean"]) for r in s["ratios"]]),
+                  ("face, FaceKeep", "#c33", "", [(r["ratio"], r["facekeep"]["face_error"]["mean"]) for r in s["ratios"]]),
+                  ("body, plain", "#36c", "6 3", [(r["ratio"], r["plain"]["body_error"]["mean"]) for r in s["ratios"]]),
+                  ("body, FaceKeep", "#36c", "", [(r["ratio"], r["facekeep"]["body_error"]["mean"]) for r in s["ratios"]])]
+        parts.append(svg_plot(series, f"{name}: error against ratio"))
+        if s.get("tradeoff"):
+            parts.append("<h3>Trade-off at ratio %g: Decimate strength (factor = strength × model height)</h3>"
+                         % s["tradeoff"]["ratio"])
+            t = ["<table><tr><th>strength</th><th>face error mean</th><th>body error mean</th>"
+                 "<th>face ratio vs plain</th><th>body ratio vs plain</th></tr>"]
+            for row in s["tradeoff"]["rows"]:
+                t.append(f"<tr><td>{row['strength']:g}</td><td>{_f(row['face_error'])}</td>"
+                         f"<td>{_f(row['body_error'])}</td><td>{_f(row['face_ratio'], 3)}</td>"
+                         f"<td>{_f(row['body_ratio'], 3)}</td></tr>")
+            t.append("</table>")
+            parts.extend(t)
+        for ratio, imgs in sorted(pics.get("closeups", {}).items(), reverse=True):
+            parts.append(f"<div><b>ratio {ratio:g}</b><br>")
+            for label, img in zip(("original", "plain Decimate", "FaceKeep"), imgs):
+                parts.append(f"<figure><img src='{data_uri(img)}' width='220'><figcaption>{label}</figcaption></figure>")
+            parts.append("</div>")
+    parts.append("</body></html>")
+    return "\n".join(parts)
