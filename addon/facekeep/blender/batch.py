@@ -4,6 +4,7 @@ Every output is written under a temporary name and renamed when complete; an
 input that fails gets an error report and none of its outputs are left behind.
 The input file itself is only ever read.
 """
+import json
 import os
 import sys
 import tempfile
@@ -143,12 +144,17 @@ def process(path, name, args, settings, out_dir):
 
 def run_worker(args):
     settings = core_batch.settings_from(args)
+    # the coordinator names the outputs (over all inputs, so that shards and re-runs agree)
     names = dict(zip(args.inputs, core_batch.output_names(args.inputs)))
+    names.update(json.loads(os.environ.get("FACEKEEP_BATCH_NAMES", "{}")))
     os.makedirs(args.output_dir, exist_ok=True)
     total = os.environ.get("FACEKEEP_BATCH_TOTAL", str(len(args.inputs)))
+    crash_on = os.environ.get("FACEKEEP_TEST_CRASH_ON")  # tests: make this worker die like a segfault
     for path in args.inputs:
         name = names[path]
         t = time.perf_counter()
+        if crash_on and os.path.basename(path) == crash_on:
+            os._exit(139)
         try:
             report = process(path, name, args, settings, args.output_dir)
         except FaceKeepError as exc:

@@ -209,8 +209,9 @@ def coordinate(args, blender, cli, log=None):
 
     def start(batch):
         cmd = _worker_cmd(blender, cli, args, batch)
-        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=None,
-                                env=dict(os.environ, FACEKEEP_BATCH_TOTAL=str(len(inputs))))
+        env = dict(os.environ, FACEKEEP_BATCH_TOTAL=str(len(inputs)),
+                   FACEKEEP_BATCH_NAMES=json.dumps({p: names[p] for p in batch}))
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=None, env=env)
         running.append((proc, batch))
 
     while pending or running:
@@ -227,6 +228,10 @@ def coordinate(args, blender, cli, log=None):
                 # the worker died on missing[0]: record it, run the rest again
                 bad = missing[0]
                 crashed[bad] = proc.returncode
+                for ext in (".blend", ".weights", ".glb", ".fbx", ".obj"):  # nothing half-made survives
+                    stale = os.path.join(args.output_dir, names[bad] + ext)
+                    if os.path.exists(stale):
+                        os.remove(stale)
                 write_json_atomic(report_path(args.output_dir, names[bad]), {
                     "input": os.path.abspath(bad), "name": names[bad], "status": "error",
                     "message": f"Blender exited ({proc.returncode}) while processing this file"})

@@ -1,0 +1,45 @@
+"""The evaluation command on the MakeHuman body, the MORSE victim and Mr. Fixit (the
+negative) at one ratio: detection precision/recall, FaceKeep's face against plain
+Decimate's, the negative's check, and a self-contained HTML report."""
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+import bpy
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import fkt  # noqa: E402
+
+out = tempfile.mkdtemp()
+cmd = [bpy.app.binary_path, "--background", "--factory-startup", "--python",
+       os.path.join(fkt.ROOT, "addon", "cli.py"), "--", "evaluate", "makehuman", "victim", "mrfixit",
+       "--output-dir", out, "--ratios", "0.1"]
+p = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
+print(p.stderr[-2000:])
+fkt.check(p.returncode == 0, f"evaluate exits 0 ({p.returncode})")
+report = json.load(open(os.path.join(out, "report.json")))
+samples = {s["name"]: s for s in report["samples"]}
+for name in ("makehuman", "victim"):
+    s = samples[name]
+    q = s["detection"]["quality"]
+    fkt.check(s["detection"]["status"] == "ok", f"{name}: face found")
+    fkt.check(q["precision"] >= 0.9, f"{name}: precision {q['precision']} >= 0.9")
+    fkt.check(q["recall"] >= 0.8, f"{name}: recall {q['recall']} >= 0.8")
+    r = s["ratios"][0]
+    plain, keep = r["plain"], r["facekeep"]
+    fkt.check(abs(keep["triangles"] - plain["triangles"]) <= 0.02 * plain["triangles"],
+              f"{name}: both LODs have the same budget ({plain['triangles']} / {keep['triangles']})")
+    fkt.check(keep["face_error"]["mean"] < plain["face_error"]["mean"],
+              f"{name}: FaceKeep's face error {keep['face_error']['mean']:.3g} < plain {plain['face_error']['mean']:.3g}")
+    fkt.check(keep["face_image_error"] < plain["face_image_error"],
+              f"{name}: face image error {keep['face_image_error']} < plain {plain['face_image_error']}")
+    fkt.check(len(s["tradeoff"]["rows"]) >= 3, f"{name}: the trade-off table is there")
+neg = samples["mrfixit"]["detection"]
+fkt.check(neg["status"] == "no_face" or neg["confidence"] < 0.25,
+          f"mrfixit: no face, or confidence below 0.25 ({neg['status']}, {neg['confidence']})")
+page = open(os.path.join(out, "report.html")).read()
+fkt.check(page.count("data:image/png;base64,") >= 8 and "<svg" in page and "http" not in page.replace(
+    "http://www.w3.org/2000/svg", ""), "report.html is self-contained with pictures and a plot")
+fkt.done()
