@@ -124,6 +124,7 @@ def parse(argv):
     args = parser().parse_args(argv)
     if args.command is None:
         raise UsageError("facekeep: give a command: detect or evaluate")
+    args.output_dir = os.path.abspath(args.output_dir)  # Blender's savers refuse relative paths
     if args.command == "detect":
         if args.jobs < 1:
             raise UsageError("--jobs must be >= 1")
@@ -132,6 +133,7 @@ def parse(argv):
         for path in args.inputs:
             if not path.lower().endswith(INPUT_EXTENSIONS):
                 raise UsageError(f"{path}: unsupported input type (use {', '.join(INPUT_EXTENSIONS)})")
+        args.inputs = [os.path.abspath(p) for p in args.inputs]
     settings_from(args)  # validates
     return args
 
