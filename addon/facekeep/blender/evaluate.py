@@ -152,7 +152,7 @@ def evaluate_sample(name, entry, path, settings, ratios):
     sample = {"name": name, "title": entry.get("title", name), "detection": det, "ratios": [], "height": height}
     pictures = {"closeups": {}}
     shown = scene_io.rendered_objects(bpy.context)
-    with BlenderRenderer(shown, pos, type(settings)(resolution=384)) as renderer:
+    with BlenderRenderer(shown, pos, type(settings)(resolution=384), bake=False) as renderer:
         per_object = [(o, write.group_weights(o, settings.group_name)) for o in objects]
         pictures["heat"] = _heat_image(objects, per_object, renderer, pos, box)
         if box is None:  # a negative: detection only

@@ -30,7 +30,9 @@ class DetectJob:
         self.result = None
 
     def start(self):
+        t = time.perf_counter()
         self.renderer.open()
+        self.setup_seconds = time.perf_counter() - t
         self.steps = self.detection.run(self.renderer)
 
     def step(self):
@@ -54,6 +56,7 @@ class DetectJob:
             write.set_group(obj, self.settings.group_name, w)
             write.store_metrics(obj, result, self.settings, self.settings.group_name)
         result.timings["read_scene"] = round(self.read_seconds, 4)
+        result.timings["render_setup"] = round(getattr(self, "setup_seconds", 0.0), 4)
         result.timings["write"] = round(time.perf_counter() - t, 4)
         result.timings["total"] = round(time.perf_counter() - self.t0, 4)
         for obj in self.objects:

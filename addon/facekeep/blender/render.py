@@ -49,8 +49,16 @@ def _unique(collection, base):
 
 
 class BlenderRenderer:
-    def __init__(self, objects, character_points, settings, temp_dir=None):
+    """bake=True shows frozen copies of the evaluated meshes: a render then never
+    re-evaluates the modifier stacks (a Subdivision Surface at level 3 on a 14k-vertex
+    body cost 8 s per image when linked live). bake=False links the objects
+    themselves, so modifier changes show (the evaluation's LOD renders)."""
+
+    PROXY_TRIANGLES = 300_000
+
+    def __init__(self, objects, character_points, settings, temp_dir=None, bake=True):
         self.objects = objects
+        self.bake = bake
         self.settings = settings
         pts = np.asarray(character_points, np.float64)
         step = max(1, len(pts) // 20000)  # framing needs only a sample of the points
@@ -74,8 +82,11 @@ class BlenderRenderer:
     def open(self):
         s = self.settings
         self.scene = self._new(bpy.data.scenes, _unique(bpy.data.scenes, "FaceKeep render"))
-        for o in self.objects:
-            self.scene.collection.objects.link(o)
+        if self.bake:
+            self._link_baked()
+        else:
+            for o in self.objects:
+                self.scene.collection.objects.link(o)
         cam_data = self._new(bpy.data.cameras, "FaceKeep camera")
         cam_data.type = 'ORTHO'
         self.camera = self._new(bpy.data.objects, "FaceKeep camera", cam_data)
@@ -119,6 +130,39 @@ class BlenderRenderer:
         os.close(fd)
         r.filepath = self.path
         return self
+
+    def _link_baked(self):
+        dg = bpy.context.evaluated_depsgraph_get()
+        for o in self.objects:
+            if o.type not in {'MESH', 'CURVE', 'SURFACE', 'FONT', 'META'}:
+                continue
+            ev = o.evaluated_get(dg)
+            try:
+                me = bpy.data.meshes.new_from_object(ev, preserve_all_data_layers=True, depsgraph=dg)
+            except RuntimeError:  # nothing to show (an empty curve)
+                continue
+            self.created.append((bpy.data.meshes, me))
+            copy = self._new(bpy.data.objects, "FaceKeep " + o.name, me)
+            copy.matrix_world = ev.matrix_world.copy()
+            self.scene.collection.objects.link(copy)
+            self._proxy(copy)
+
+    def _proxy(self, copy):
+        """Every final render re-extracts its meshes for drawing (about 4 s per million
+        triangles on llvmpipe): show a mesh above PROXY_TRIANGLES through a proxy decimated
+        once (visibility still uses the full mesh)."""
+        tris = sum(len(p.vertices) - 2 for p in copy.data.polygons)
+        if tris <= self.PROXY_TRIANGLES:
+            return
+        mod = copy.modifiers.new("FaceKeep proxy", 'DECIMATE')
+        mod.ratio = self.PROXY_TRIANGLES / tris
+        with bpy.context.temp_override(scene=self.scene, view_layer=self.scene.view_layers[0]):
+            dg = bpy.context.evaluated_depsgraph_get()
+            proxy = bpy.data.meshes.new_from_object(copy.evaluated_get(dg), preserve_all_data_layers=True,
+                                                    depsgraph=dg)
+        self.created.append((bpy.data.meshes, proxy))
+        copy.modifiers.remove(mod)
+        copy.data = proxy
 
     def close(self):
         for collection, block in reversed(self.created):
