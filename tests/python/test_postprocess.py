@@ -71,3 +71,16 @@ def test_weights(fk, strip):
 def test_bad_arguments(fk, strip, call, message):
     with pytest.raises(ValueError, match=message):
         call(fk, strip)
+
+
+def test_geodesic_dilate(fk):
+    # a row of vertices 0.25 apart: 1 at vertex 0 falls off over 0.5
+    mesh = fk.Mesh(*grid(4, 1, 0, 1, 0, 1, 0))
+    v = np.zeros(10, np.float32)
+    v[0] = 1
+    out = fk.geodesic_dilate(mesh, v, radius=0.5)
+    np.testing.assert_allclose(out[:3], [1, 0.5, 0], atol=1e-6)
+    with pytest.raises(ValueError, match="radius"):
+        fk.geodesic_dilate(mesh, v, radius=-1)
+    with pytest.raises(ValueError, match="values must have shape"):
+        fk.geodesic_dilate(mesh, v[:3], radius=1)

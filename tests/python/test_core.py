@@ -1,0 +1,198 @@
+"""facekeep.core without Blender: settings, the detection loop with a fake renderer and
+an oracle detector, the weight shaping, batch arguments and the report's measures."""
+import json
+
+import numpy as np
+import pytest
+
+from conftest import look_at, ortho, project
+from test_pipeline import character
+
+from facekeep.core import batch, report
+from facekeep.core.errors import FaceKeepError
+from facekeep.core.images import encode_png, read_bmp, ssim
+from facekeep.core.pipeline import Detection, RenderedView, shape_weights
+from facekeep.core.settings import Settings
+
+
+class FakeRenderer:
+    """Orthographic views of the synthetic character; remembers what it was asked for."""
+
+    def __init__(self, positions, size=128):
+        self.positions, self.size, self.calls = positions, size, []
+        self.centre = (positions.min(0) + positions.max(0)) / 2
+        self.radius = float(np.linalg.norm(positions.max(0) - positions.min(0))) / 2
+
+    def render(self, direction, pass_name, frame=None):
+        self.calls.append((tuple(np.round(direction, 3)), pass_name, frame is not None))
+        pts = self.positions if frame is None else frame
+        c = (pts.min(0) + pts.max(0)) / 2
+        half = float(np.abs(pts - c).max()) * 1.2 + 1e-6
+        up = (0, 0, 1) if abs(direction[2]) < 0.99 else (0, 1, 0)
+        view = look_at(c + direction * 3 * self.radius, c, up)
+        return RenderedView(np.zeros((self.size, self.size, 3), np.uint8), view, ortho(half, 0.01, 10 * self.radius))
+
+
+class OracleDetector:
+    """Boxes the projected face when it looks at the camera; optionally one false box."""
+
+    def __init__(self, positions, is_face, false_box=False):
+        self.positions, self.is_face, self.false_box, self.renderer = positions, is_face, false_box, None
+
+    def detect_details(self, image):
+        rv = self.renderer.last
+        h, w = image.shape[:2]
+        boxes = []
+        cam_dir = np.linalg.inv(rv.view)[:3, 2]
+        if cam_dir @ np.array([0, -1.0, 0]) > 0.6:
+            px = project(self.positions[self.is_face], rv.view, rv.projection, w, h)
+            (x0, y0), (x1, y1) = px.min(0), px.max(0)
+            boxes.append((x0, y0, x1 - x0, y1 - y0, 5))
+        if self.false_box:
+            boxes.append((w * 0.45, h * 0.8, 10, 10, 3))
+        b = np.array(boxes, np.float32).reshape(-1, 5)
+        return {"boxes": b, "cascade": np.zeros(len(b), np.int32), "angle": np.zeros(len(b), np.float32)}
+
+
+def run(settings, detector_kwargs=None):
+    pos, tris, is_head, is_face = character()
+    det = Detection(settings, pos, tris)
+    renderer = FakeRenderer(pos)
+    oracle = OracleDetector(pos, is_face, **(detector_kwargs or {}))
+    real_render = renderer.render
+
+    def render(*a, **k):
+        renderer.last = real_render(*a, **k)
+        return renderer.last
+    renderer.render = render
+    oracle.renderer = renderer
+    det.detector = oracle
+    progress = list(det.run(renderer))
+    return det, renderer, progress, is_head, is_face
+
+
+def test_dynamic_sampling_stops_after_enough_hit_directions(fk):
+    det, renderer, progress, is_head, is_face = run(Settings(passes=("shading",), refine=False, max_level=3))
+    r = det.result
+    assert r.status == "ok"
+    # level 0 (4 views) has one frontal hit; level 1 adds the frontal ones; level 2 is never reached
+    assert r.metrics["sampling_views"] == 16
+    assert r.metrics["hit_views"] >= 3
+    assert progress[-1].done == progress[-1].total
+    assert r.weights[is_face].mean() > 0.5 and r.weights[~is_head].max() == 0
+    assert r.metrics["confidence"] == 1.0
+
+
+def test_refinement_renders_close_ups_of_the_face(fk):
+    det, renderer, _, _, is_face = run(Settings(passes=("shading", "realistic"), refine=True, refine_views=3))
+    close_ups = [c for c in renderer.calls if c[2]]
+    assert len(close_ups) == 3 * 2  # three directions, two passes
+    assert det.result.metrics["refine_views"] == 3
+
+
+def test_false_boxes_lower_the_confidence(fk):
+    det, *_ = run(Settings(passes=("shading",), refine=False), dict(false_box=True))
+    m = det.result.metrics
+    assert m["boxes_on_face"] < m["boxes"]
+    assert 0 < m["confidence"] < 1
+
+
+def test_no_boxes_is_no_face(fk):
+    pos, tris, *_ = character()
+    det = Detection(Settings(passes=("shading",), refine=False, max_level=1), pos, tris)
+
+    class Blind:
+        def detect_details(self, image):
+            return {"boxes": np.zeros((0, 5), np.float32), "cascade": np.zeros(0, np.int32),
+                    "angle": np.zeros(0, np.float32)}
+    det.detector = Blind()
+    list(det.run(FakeRenderer(pos)))
+    assert det.result.status == "no_face" and not det.result.weights.any()
+    assert det.result.metrics["sampling_views"] == 16  # all levels up to max_level
+
+
+def test_bad_meshes_and_settings_are_facekeep_errors(fk):
+    pos, tris, *_ = character()
+    with pytest.raises(FaceKeepError, match="no faces"):
+        Detection(Settings(), pos, np.zeros((0, 3), np.int32))
+    bad = pos.copy()
+    bad[3, 1] = np.nan
+    with pytest.raises(FaceKeepError, match="non-finite"):
+        Detection(Settings(), bad, tris)
+    with pytest.raises(FaceKeepError, match="not found"):
+        Detection(Settings(cascades=("nope.xml",)), pos, tris)
+    for kwargs in (dict(engine="POVRAY"), dict(passes=()), dict(passes=("xray",)), dict(resolution=8),
+                   dict(up_axis="W"), dict(saturation=0), dict(group_name=" ")):
+        with pytest.raises(FaceKeepError):
+            Settings(**kwargs).validate()
+
+
+def test_shape_weights_lift_the_rim(fk):
+    pos, tris, is_head, is_face = character()
+    mesh = fk.Mesh(pos, tris)
+    filtered = np.where(is_face, 1.0 - np.abs(pos[:, 0]) / 0.15, 0).astype(np.float32)  # a radial-ish score
+    plain = fk.importance_weights(filtered)
+    shaped = shape_weights(fk, mesh, filtered, pos, Settings())
+    assert (shaped[is_face] >= 0.25).mean() > (plain[is_face] >= 0.25).mean()
+    assert shaped[~is_head].max() == 0
+    assert not shape_weights(fk, mesh, np.zeros(len(pos), np.float32), pos, Settings()).any()
+
+
+def test_settings_round_trip():
+    s = Settings(passes=("realistic",), max_level=1)
+    assert Settings.from_dict(json.loads(json.dumps(s.to_dict()))) == s
+    with pytest.raises(FaceKeepError, match="unknown settings"):
+        Settings.from_dict({"colour": "red"})
+
+
+@pytest.mark.parametrize("argv, message", [
+    ([], "give a command"),
+    (["detect", "--output-dir", "x"], "required"),
+    (["detect", "a.blend"], "--output-dir"),
+    (["detect", "a.txt", "--output-dir", "x"], "unsupported input"),
+    (["detect", "a.blend", "--output-dir", "x", "--passes", "xray"], "passes"),
+    (["detect", "a.blend", "--output-dir", "x", "--shard", "3/3"], "shard"),
+    (["detect", "a.blend", "--output-dir", "x", "--jobs", "0"], "jobs"),
+    (["detect", "a.blend", "--output-dir", "x", "--decimate", "2"], "decimate"),
+    (["detect", "a.blend", "--output-dir", "x", "--export", "pdf"], "exports"),
+    (["detect", "a.blend", "--output-dir", "x", "--resolution", "8"], "resolution"),
+    (["evaluate", "makehuman", "--output-dir", "x", "--ratios", "0.5,2"], "ratios"),
+])
+def test_usage_errors(argv, message):
+    with pytest.raises(batch.UsageError, match=message):
+        batch.parse(argv)
+
+
+def test_detect_arguments_and_names():
+    args = batch.parse(["detect", "a/x.blend", "b/x.blend", "c/y.obj", "--output-dir", "out", "--passes",
+                        "shading", "--shard", "1/2", "--export", "weights,glb", "--no-refine"])
+    assert args.shard == (1, 2) and args.export == ("weights", "glb")
+    s = batch.settings_from(args)
+    assert s.passes == ("shading",) and not s.refine
+    names = batch.output_names(args.inputs)
+    assert names[2] == "y" and names[0] != names[1] and all(n.startswith("x_") for n in names[:2])
+    # the worker command line parses back to the same settings
+    worker = batch.parse(["detect", "c/y.obj", *batch.worker_options(args), "--worker"])
+    assert batch.settings_from(worker) == s and worker.export == args.export
+
+
+def test_report_measures(tmp_path, face_image):
+    assert ssim(face_image, face_image) == pytest.approx(1.0)
+    noisy = np.clip(face_image.astype(int) + np.random.default_rng(1).integers(-40, 40, face_image.shape), 0, 255)
+    assert ssim(face_image, noisy.astype(np.uint8)) < 0.9
+    png = tmp_path / "x.png"
+    png.write_bytes(encode_png(face_image[:20, :30]))
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    pos = np.array([[0, 0, 0], [0, -0.1, 0], [5, 5, 5]], np.float32)
+    nor = np.array([[0, -1, 0], [0, -1, 0], [0, 1, 0]], np.float32)
+    q = report.detection_quality(pos, nor, np.array([1.0, 0.0, 1.0]), {"min": [-1, -1, -1], "max": [1, 1, 1]})
+    assert q["precision"] == 0.5 and q["recall"] == 0.5
+    svg = report.svg_plot([("a", "#000", "", [(0.1, 1e-3), (0.5, 1e-4)])], "t")
+    assert svg.startswith("<svg") and "<path" in svg
+
+
+def test_read_bmp_rejects_other_files(tmp_path):
+    p = tmp_path / "x.bmp"
+    p.write_bytes(b"not a bitmap at all, not even close......................")
+    with pytest.raises(FaceKeepError, match="not a BMP"):
+        read_bmp(p)
