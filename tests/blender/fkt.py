@@ -75,20 +75,9 @@ def diff_datablocks(before, after):
 
 
 def world_arrays(objects):
-    dg = bpy.context.evaluated_depsgraph_get()
-    pos, nor = [], []
-    for o in objects:
-        ev = o.evaluated_get(dg)
-        me = ev.to_mesh()
-        c = np.empty(len(me.vertices) * 3, np.float32)
-        n = np.empty(len(me.vertices) * 3, np.float32)
-        me.vertices.foreach_get("co", c)
-        me.vertices.foreach_get("normal", n)
-        m = np.array(ev.matrix_world)
-        pos.append(c.reshape(-1, 3) @ m[:3, :3].T + m[:3, 3])
-        nor.append(n.reshape(-1, 3) @ m[:3, :3].T)
-        ev.to_mesh_clear()
-    return np.concatenate(pos), np.concatenate(nor)
+    from facekeep.blender.scene_io import world_arrays as wa
+    pos, nor, _ = wa(objects)
+    return pos, nor
 
 
 def group_weights(objects, name):
@@ -97,13 +86,9 @@ def group_weights(objects, name):
 
 
 def face_metrics(objects, name, box):
-    """precision: share of importance inside the face box; recall: share of the box's
-    front-facing vertices with importance >= 0.25 (the evaluation's definitions)."""
+    """precision and recall as the evaluation defines them (facekeep.core.report)."""
+    from facekeep.core.report import detection_quality, inside_box
     pos, nor = world_arrays(objects)
     w = group_weights(objects, name)
-    lo, hi = np.array(box["min"]), np.array(box["max"])
-    inside = ((pos >= lo) & (pos <= hi)).all(1)
-    front = inside & (nor[:, 1] < -0.2)
-    precision = float(w[inside].sum() / max(w.sum(), 1e-9))
-    recall = float((w[front] >= 0.25).mean()) if front.any() else 0.0
-    return precision, recall, w, pos, inside
+    q = detection_quality(pos, nor, w, box)
+    return q["precision"], q["recall"], w, pos, inside_box(pos, box)

@@ -116,10 +116,8 @@ def process(path, name, args, settings, out_dir):
             for fmt in args.export:
                 if fmt == "weights":
                     target = os.path.join(out_dir, name + ".weights")
-                    tmpw = target + ".part"
-                    write.write_weights_file(tmpw, [(o.name, write.group_weights(o, settings.group_name))
-                                                    for o in objs], settings.importance)
-                    os.replace(tmpw, target)
+                    write.write_weights_file(target, [(o.name, write.group_weights(o, settings.group_name))
+                                                      for o in objs], settings.importance)
                 else:
                     target = export.export_lod(bpy.context, objs, os.path.join(out_dir, name + "." + fmt),
                                                fmt.upper())

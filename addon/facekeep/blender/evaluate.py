@@ -29,31 +29,6 @@ FRONT = np.array([0.0, -1.0, 0.0])
 STRENGTHS = (1.0, 3.0, 10.0, 30.0, 100.0)
 
 
-def _world(objects):
-    dg = bpy.context.evaluated_depsgraph_get()
-    pos, nor, tris, start = [], [], [], 0
-    for o in objects:
-        ev = o.evaluated_get(dg)
-        me = ev.to_mesh()
-        try:
-            n = len(me.vertices)
-            co = np.empty(n * 3, np.float32)
-            no = np.empty(n * 3, np.float32)
-            me.vertices.foreach_get("co", co)
-            me.vertices.foreach_get("normal", no)
-            me.calc_loop_triangles()
-            t = np.empty(len(me.loop_triangles) * 3, np.int32)
-            me.loop_triangles.foreach_get("vertices", t)
-        finally:
-            ev.to_mesh_clear()
-        m = np.array(ev.matrix_world)
-        pos.append(co.reshape(-1, 3) @ m[:3, :3].T + m[:3, 3])
-        nor.append(no.reshape(-1, 3) @ m[:3, :3].T)
-        tris.append(t.reshape(-1, 3) + start)
-        start += n
-    return np.concatenate(pos), np.concatenate(nor), np.concatenate(tris)
-
-
 def _distances(points, lod_pos, lod_tris):
     tree = BVHTree.FromPolygons(lod_pos.astype(float).tolist(), lod_tris.astype(int).tolist())
     out = np.empty(len(points))
@@ -108,7 +83,7 @@ def _decimate(objects, mode, ratio, settings, height, strength=None):
 
 
 def _measure(objects, pos, inside, height, renderer=None, closeup=None, original=None, crop=None):
-    lod_pos, _, lod_tris = _world(objects)
+    lod_pos, _, lod_tris = scene_io.world_arrays(objects)
     d = _distances(pos, lod_pos, lod_tris)
     out = {"triangles": int(len(lod_tris)), "face_error": rep.error_stats(d[inside], height),
            "body_error": rep.error_stats(d[~inside], height)}
@@ -140,7 +115,7 @@ def evaluate_sample(name, entry, path, settings, ratios):
     t0 = time.perf_counter()
     bpy.ops.wm.open_mainfile(filepath=path, load_ui=False)
     objects = [o for o in bpy.context.view_layer.objects if o.type == 'MESH']
-    pos, nor, _ = _world(objects)
+    pos, nor, _ = scene_io.world_arrays(objects)
     height = float(pos[:, 2].max() - pos[:, 2].min())
     box = entry.get("face_box")
     job = DetectJob(bpy.context, settings, objects=objects)

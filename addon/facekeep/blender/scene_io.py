@@ -48,8 +48,9 @@ def character_objects(context, scope="ACTIVE_CHILDREN", names=None):
     return objs
 
 
-def evaluated_arrays(obj, depsgraph):
-    """World-space positions (N, 3) float32 and triangles (T, 3) int32 of an evaluated object."""
+def evaluated_arrays(obj, depsgraph, normals=False):
+    """World-space positions (N, 3) float32, triangles (T, 3) int32 and local positions of an
+    evaluated object; with normals=True also world-space vertex normals (N, 3)."""
     ev = obj.evaluated_get(depsgraph)
     me = ev.to_mesh()
     try:
@@ -59,11 +60,30 @@ def evaluated_arrays(obj, depsgraph):
         me.calc_loop_triangles()
         tris = np.empty(len(me.loop_triangles) * 3, np.int32)
         me.loop_triangles.foreach_get("vertices", tris)
+        if normals:
+            no = np.empty(n * 3, np.float32)
+            me.vertices.foreach_get("normal", no)
     finally:
         ev.to_mesh_clear()
     m = np.array(ev.matrix_world, np.float64)
     world = (co.reshape(-1, 3).astype(np.float64) @ m[:3, :3].T + m[:3, 3]).astype(np.float32)
-    return world, tris.reshape(-1, 3), co.reshape(-1, 3)
+    out = (world, tris.reshape(-1, 3), co.reshape(-1, 3))
+    if normals:
+        out += ((no.reshape(-1, 3) @ m[:3, :3].T).astype(np.float32),)
+    return out
+
+
+def world_arrays(objects):
+    """Positions, normals and triangles of several evaluated objects, combined in world space."""
+    dg = bpy.context.evaluated_depsgraph_get()
+    pos, nor, tris, start = [], [], [], 0
+    for o in objects:
+        world, t, _, n = evaluated_arrays(o, dg, normals=True)
+        pos.append(world)
+        nor.append(n)
+        tris.append(t + start)
+        start += len(world)
+    return np.concatenate(pos), np.concatenate(nor), np.concatenate(tris)
 
 
 def nearest_map(original_local, evaluated_local):

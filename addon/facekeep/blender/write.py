@@ -1,5 +1,6 @@
 """Writing FaceKeep's results into the user's objects: vertex groups, metrics, the modifier."""
 import json
+import os
 
 import numpy as np
 
@@ -107,5 +108,11 @@ def write_weights_file(path, items, importance):
     for name, w in items:
         lines.append(f"object {name} {len(w)}")
         lines.extend(f"{x:.6f}" for x in (1.0 + importance * np.asarray(w, np.float64)))
-    with open(path, "w") as f:
-        f.write("\n".join(lines) + "\n")
+    tmp = path + ".part"
+    try:
+        with open(tmp, "w") as f:
+            f.write("\n".join(lines) + "\n")
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)

@@ -22,6 +22,21 @@ def _has_mesh_selection(context):
         any(o.type == 'MESH' for o in context.selected_objects)
 
 
+class _CharacterOperator:
+    """Operators on the character: poll, collect it, turn expected failures into reports."""
+
+    @classmethod
+    def poll(cls, context):
+        return _has_mesh_selection(context)
+
+    def execute(self, context):
+        try:
+            return self.run(context, _character(context))
+        except FaceKeepError as exc:
+            self.report({'ERROR'}, f"FaceKeep: {exc}")
+            return {'CANCELLED'}
+
+
 class OBJECT_OT_facekeep_detect(bpy.types.Operator):
     """Find the character's face and write it into a vertex group (Esc cancels)"""
     bl_idname = "object.facekeep_detect"
@@ -132,24 +147,15 @@ class OBJECT_OT_facekeep_detect(bpy.types.Operator):
         self._restore()
 
 
-class OBJECT_OT_facekeep_add_decimate(bpy.types.Operator):
+class OBJECT_OT_facekeep_add_decimate(_CharacterOperator, bpy.types.Operator):
     """Add or update a Decimate (Collapse) modifier that keeps the FaceKeep region denser"""
     bl_idname = "object.facekeep_add_decimate"
     bl_label = "Add Decimate"
     bl_options = {'REGISTER', 'UNDO'}
 
-    @classmethod
-    def poll(cls, context):
-        return _has_mesh_selection(context)
-
-    def execute(self, context):
+    def run(self, context, objects):
         from ..blender import write
         props = context.scene.facekeep
-        try:
-            objects = _character(context)
-        except FaceKeepError as exc:
-            self.report({'ERROR'}, f"FaceKeep: {exc}")
-            return {'CANCELLED'}
         missing = [o.name for o in objects if props.group_name not in o.vertex_groups]
         if missing:
             self.report({'ERROR'}, f"FaceKeep: no '{props.group_name}' group on {', '.join(missing)}: "
@@ -181,32 +187,23 @@ class OBJECT_OT_facekeep_review(bpy.types.Operator):
         return {'FINISHED'}
 
 
-class OBJECT_OT_facekeep_export_weights(bpy.types.Operator, ExportHelper):
+class OBJECT_OT_facekeep_export_weights(_CharacterOperator, bpy.types.Operator, ExportHelper):
     """Export Simplygon-style decimation weights (1 + A * importance per vertex, per object)"""
     bl_idname = "object.facekeep_export_weights"
     bl_label = "Export Weights"
     filename_ext = ".weights"
     filter_glob: StringProperty(default="*.weights", options={'HIDDEN'})
 
-    @classmethod
-    def poll(cls, context):
-        return _has_mesh_selection(context)
-
-    def execute(self, context):
+    def run(self, context, objects):
         from ..blender import write
         props = context.scene.facekeep
-        try:
-            objects = _character(context)
-        except FaceKeepError as exc:
-            self.report({'ERROR'}, f"FaceKeep: {exc}")
-            return {'CANCELLED'}
         items = [(o.name, write.group_weights(o, props.group_name)) for o in objects]
         write.write_weights_file(self.filepath, items, props.importance)
         self.report({'INFO'}, f"FaceKeep: wrote {os.path.basename(self.filepath)}")
         return {'FINISHED'}
 
 
-class OBJECT_OT_facekeep_export_lod(bpy.types.Operator, ExportHelper):
+class OBJECT_OT_facekeep_export_lod(_CharacterOperator, bpy.types.Operator, ExportHelper):
     """Export the character with its modifiers applied (the decimated LOD)"""
     bl_idname = "object.facekeep_export_lod"
     bl_label = "Export LOD"
@@ -215,18 +212,9 @@ class OBJECT_OT_facekeep_export_lod(bpy.types.Operator, ExportHelper):
                          default="GLB")
     filter_glob: StringProperty(default="*.glb;*.fbx;*.obj", options={'HIDDEN'})
 
-    @classmethod
-    def poll(cls, context):
-        return _has_mesh_selection(context)
-
-    def execute(self, context):
+    def run(self, context, objects):
         from ..blender import export
-        try:
-            objects = _character(context)
-            path = export.export_lod(context, objects, self.filepath, self.format)
-        except FaceKeepError as exc:
-            self.report({'ERROR'}, f"FaceKeep: {exc}")
-            return {'CANCELLED'}
+        path = export.export_lod(context, objects, self.filepath, self.format)
         self.report({'INFO'}, f"FaceKeep: wrote {os.path.basename(path)}")
         return {'FINISHED'}
 
