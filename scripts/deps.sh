@@ -9,6 +9,7 @@ PACKAGES=(
   pybind11-dev python3-dev python3-numpy python3-pytest
   libgtest-dev libgmock-dev libbenchmark-dev
   blender assimp-utils
+  xvfb xauth
 )
 
 missing=()

@@ -18,5 +18,19 @@ for t in tests/blender/test_*.py; do
     failed=$((failed + 1))
   fi
 done
+# the artist's path in a real window, where an X server can be had
+if command -v xvfb-run >/dev/null; then
+  if timeout 600 xvfb-run -a -s "-screen 0 1600x1000x24" blender --factory-startup --enable-event-simulate \
+       --python tests/blender/ui_modal.py >"$log_dir/ui_modal.log" 2>&1; then
+    echo "PASSED ui_modal"
+    passed=$((passed + 1))
+  else
+    echo "FAILED ui_modal (log follows)"
+    tail -n 40 "$log_dir/ui_modal.log"
+    failed=$((failed + 1))
+  fi
+else
+  echo "SKIPPED ui_modal (no xvfb-run)"
+fi
 echo "blender: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]

@@ -22,9 +22,10 @@ class VIEW3D_PT_facekeep(_FaceKeepPanel, bpy.types.Panel):
             for line in (msg[i:i + 48] for i in range(0, len(msg), 48)):
                 box.label(text=line)
             return
-        layout.prop(props, "scope")
-        layout.prop(props, "group_name")
-        layout.operator("object.facekeep_detect", icon='USER')
+        col = layout.column()
+        col.prop(props, "scope", text="")
+        col.prop(props, "group_name", text="Group")
+        col.operator("object.facekeep_detect", icon='USER')
         obj = context.active_object
         info = obj.get("facekeep") if obj else None
         if info:
@@ -36,13 +37,13 @@ class VIEW3D_PT_facekeep(_FaceKeepPanel, bpy.types.Panel):
             col.label(text=f"Boxes: {info.get('boxes', 0)}  Views: {info.get('views', 0)}")
             col.label(text=f"Face vertices: {info.get('face_vertices', 0)}")
             col.label(text=f"Time: {info.get('seconds', 0):.1f} s")
-        row = layout.row(align=True)
-        row.prop(props, "decimate_ratio")
-        row.operator("object.facekeep_add_decimate", text="Add Decimate", icon='MOD_DECIM')
+        col = layout.column(align=True)
+        col.prop(props, "decimate_ratio")
+        col.operator("object.facekeep_add_decimate", text="Add Decimate", icon='MOD_DECIM')
         layout.operator("object.facekeep_review", icon='WPAINT_HLT')
-        row = layout.row(align=True)
-        row.operator("object.facekeep_export_weights", text="Export Weights", icon='EXPORT')
-        row.operator("object.facekeep_export_lod", text="Export LOD", icon='EXPORT')
+        col = layout.column(align=True)
+        col.operator("object.facekeep_export_weights", text="Export Weights", icon='EXPORT')
+        col.operator("object.facekeep_export_lod", text="Export LOD", icon='EXPORT')
 
 
 class VIEW3D_PT_facekeep_settings(_FaceKeepPanel, bpy.types.Panel):
