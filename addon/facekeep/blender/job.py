@@ -22,7 +22,7 @@ class DetectJob:
         for o in self.objects:  # the character is rendered even when hidden in the viewport
             if o not in shown:
                 shown.append(o)
-        occ_pos, occ_tris = scene_io.read_occluders(context, [o for o in shown])
+        occ_pos, occ_tris = scene_io.read_occluders(context, shown)
         self.detection = Detection(settings, positions, triangles, occ_pos, occ_tris)
         self.renderer = BlenderRenderer(shown, positions, settings, temp_dir)
         self.read_seconds = time.perf_counter() - self.t0
@@ -83,7 +83,7 @@ class DetectJob:
         return self.finish()
 
 
-def mode_guard(context, objects):
+def mode_guard(context):
     """Leave Edit Mode (its mesh copy would overwrite the new vertex group), return a restore
     function that puts the mode back."""
     mode = context.mode

@@ -275,7 +275,7 @@ class Detection:
                 yield Progress(done, total, f"view {len(self.views)} (level {number}): {len(self.boxes)} boxes")
             if s.sampling == "DYNAMIC" and self.hit_views() >= s.hit_threshold:
                 break
-        # re-estimate the total now that sampling is over
+        # the face region from the sampling views; close-ups (if any) then re-estimate the total
         t = time.perf_counter()
         filtered, info = self._region()
         self.timings["postprocess"] += time.perf_counter() - t

@@ -60,7 +60,7 @@ class OBJECT_OT_facekeep_detect(bpy.types.Operator):
         prefs = preferences(context)
         settings = props.to_settings(prefs)
         objects = _character(context)
-        self._restore_mode = mode_guard(context, objects)
+        self._restore_mode = mode_guard(context)
         temp = bpy.path.abspath(prefs.temp_dir) if prefs and prefs.temp_dir else None
         return DetectJob(context, settings, objects=objects, temp_dir=temp)
 
