@@ -26,7 +26,7 @@ from .render import BlenderRenderer
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
 FRONT = np.array([0.0, -1.0, 0.0])
-STRENGTHS = (1.0, 3.0, 10.0, 30.0, 100.0)
+STRENGTHS = (0.1, 0.3, 1.0, 3.0, 10.0)
 
 
 def _distances(points, lod_pos, lod_tris):
