@@ -106,9 +106,12 @@ def test_no_boxes_is_no_face(fk):
             return {"boxes": np.zeros((0, 5), np.float32), "cascade": np.zeros(0, np.int32),
                     "angle": np.zeros(0, np.float32)}
     det.detector = Blind()
-    list(det.run(FakeRenderer(pos)))
+    renderer = FakeRenderer(pos)
+    list(det.run(renderer))
     assert det.result.status == "no_face" and not det.result.weights.any()
-    assert det.result.metrics["sampling_views"] == 16  # all levels up to max_level
+    # all levels up to max_level (16 views), then 8 views framing the top of the model
+    assert det.result.metrics["sampling_views"] == 24
+    assert sum(1 for c in renderer.calls if c[2]) == 8
 
 
 def test_bad_meshes_and_settings_are_facekeep_errors(fk):

@@ -208,18 +208,22 @@ class Detection:
             dirs.append(d / np.linalg.norm(d))
         return dirs
 
+    def _agreement(self, region):
+        """Confidence from agreement: which boxes and directions put score on the region."""
+        on_region = [b for b in self.boxes if b["vertices"].size and region[b["vertices"]].any()]
+        agree_dirs = len({b["view"] for b in on_region if b["kind"] == "sampling"})
+        share = len(on_region) / len(self.boxes) if self.boxes else 0.0
+        confidence = min(1.0, agree_dirs / 3.0) * share if region.any() else 0.0
+        return confidence, on_region, agree_dirs, share
+
     def _finish(self, filtered, info):
         s, fk = self.settings, self.fk
         t = time.perf_counter()
         region = filtered > 0
         weights = shape_weights(fk, self.mesh, filtered, self.positions, s)
 
-        # agreement: which boxes and directions put score on the final region
-        on_region = [b for b in self.boxes if b["vertices"].size and region[b["vertices"]].any()]
-        agree_dirs = len({b["view"] for b in on_region if b["kind"] == "sampling"})
+        confidence, on_region, agree_dirs, share = self._agreement(region)
         agree_all = len({b["view"] for b in on_region})
-        share = len(on_region) / len(self.boxes) if self.boxes else 0.0
-        confidence = min(1.0, agree_dirs / 3.0) * share if region.any() else 0.0
         cascades_agreeing = sorted({b["cascade"] for b in on_region})
         passes_agreeing = sorted({b["pass"] for b in on_region})
 
@@ -279,6 +283,21 @@ class Detection:
         t = time.perf_counter()
         filtered, info = self._region()
         self.timings["postprocess"] += time.perf_counter() - t
+        if s.head_closeups and self._agreement(filtered > 0)[0] < 2 * s.min_confidence:
+            # little agreement: the face may be too small in full-body frames (Sydney: 20-50 px
+            # at 512²); frame the top of the model, where a head is, from around it
+            up = np.asarray(s.up, np.float64)
+            h = self.positions @ up
+            top = self.positions[h >= h.min() + (1.0 - s.head_fraction) * (h.max() - h.min())]
+            dirs = self.fk.latlong_directions(8, 1, up=s.up)
+            total = done + len(dirs) * per_view + (s.refine_views if s.refine else 0) * per_view
+            for d in dirs:
+                self._process(renderer, d, "sampling", frame=top)
+                done += per_view
+                yield Progress(done, total, f"head view {len(self.views)}: {len(self.boxes)} boxes")
+            t = time.perf_counter()
+            filtered, info = self._region()
+            self.timings["postprocess"] += time.perf_counter() - t
         if s.refine and filtered.any():
             region = filtered > 0
             dirs = self._refine_directions(region)

@@ -35,6 +35,8 @@ class Settings:
     decimate_ratio: float = 0.1
     refine: bool = True                 # close-up views around the found face
     refine_views: int = 5
+    head_closeups: bool = True          # when sampling agrees little (confidence < 2 x min): frame the top
+    head_fraction: float = 0.2          # ... this share of the model's height
     cycles_samples: int = 16
     min_confidence: float = 0.25        # below it the result is reported as "no face"
 
