@@ -259,30 +259,38 @@ class Detection:
                        f"({len(self.boxes)} boxes, {agree_dirs} agreeing directions)")
         if status == "no_face":
             weights = np.zeros_like(weights)
-            metrics["confidence"] = round(float(confidence), 4)
         self.timings["postprocess"] += time.perf_counter() - t
         return Result(status, weights, self.scores.copy(), region, metrics,
                       {k: round(v, 4) for k, v in self.timings.items()}, message)
 
     # -- the loop --------------------------------------------------------------------------
 
+    def _timed_region(self):
+        t = time.perf_counter()
+        out = self._region()
+        self.timings["postprocess"] += time.perf_counter() - t
+        return out
+
+    def _views(self, renderer, dirs, kind, frame, label, progress):
+        """Render, detect and score `dirs`; progress = [done, total], advanced in place."""
+        per_view = len(self.settings.passes)
+        for d in dirs:
+            self._process(renderer, d, kind, frame=frame)
+            progress[0] += per_view
+            yield Progress(progress[0], progress[1], f"{label} {len(self.views)}: {len(self.boxes)} boxes")
+
     def run(self, renderer):
         s = self.settings
         levels = self.levels()
         per_view = len(s.passes)
-        total = (sum(len(d) for d in levels) + (s.refine_views if s.refine else 0)) * per_view
-        done = 0
+        refine_renders = (s.refine_views if s.refine else 0) * per_view
+        progress = [0, sum(len(d) for d in levels) * per_view + refine_renders]
         for number, directions in enumerate(levels):
-            for d in directions:
-                self._process(renderer, d, "sampling")
-                done += per_view
-                yield Progress(done, total, f"view {len(self.views)} (level {number}): {len(self.boxes)} boxes")
+            yield from self._views(renderer, directions, "sampling", None, f"view (level {number})", progress)
             if s.sampling == "DYNAMIC" and self.hit_views() >= s.hit_threshold:
                 break
         # the face region from the sampling views; close-ups (if any) then re-estimate the total
-        t = time.perf_counter()
-        filtered, info = self._region()
-        self.timings["postprocess"] += time.perf_counter() - t
+        filtered, info = self._timed_region()
         if s.head_closeups and self._agreement(filtered > 0)[0] < 2 * s.min_confidence:
             # little agreement: the face may be too small in full-body frames (Sydney: 20-50 px
             # at 512²); frame the top of the model, where a head is, from around it
@@ -290,25 +298,14 @@ class Detection:
             h = self.positions @ up
             top = self.positions[h >= h.min() + (1.0 - s.head_fraction) * (h.max() - h.min())]
             dirs = self.fk.latlong_directions(8, 1, up=s.up)
-            total = done + len(dirs) * per_view + (s.refine_views if s.refine else 0) * per_view
-            for d in dirs:
-                self._process(renderer, d, "sampling", frame=top)
-                done += per_view
-                yield Progress(done, total, f"head view {len(self.views)}: {len(self.boxes)} boxes")
-            t = time.perf_counter()
-            filtered, info = self._region()
-            self.timings["postprocess"] += time.perf_counter() - t
+            progress[1] = progress[0] + len(dirs) * per_view + refine_renders
+            yield from self._views(renderer, dirs, "sampling", top, "head view", progress)
+            filtered, info = self._timed_region()
         if s.refine and filtered.any():
             region = filtered > 0
             dirs = self._refine_directions(region)
-            total = done + len(dirs) * per_view
-            frame = self.positions[region]
-            for d in dirs:
-                self._process(renderer, d, "refine", frame=frame)
-                done += per_view
-                yield Progress(done, total, f"close-up {len(self.views)}: {len(self.boxes)} boxes")
-            t = time.perf_counter()
-            filtered, info = self._region()
-            self.timings["postprocess"] += time.perf_counter() - t
+            progress[1] = progress[0] + len(dirs) * per_view
+            yield from self._views(renderer, dirs, "refine", self.positions[region], "close-up", progress)
+            filtered, info = self._timed_region()
         self.result = self._finish(filtered, info)
-        yield Progress(total, total, self.result.message)
+        yield Progress(progress[1], progress[1], self.result.message)
