@@ -8,10 +8,12 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <sstream>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "facekeep/facekeep.h"
@@ -92,6 +94,22 @@ FloatArray per_vertex(py::handle obj, const char* name, const Mesh& mesh) {
         value_error(name, " must have shape (", mesh.vertex_count(), ",) (one value per mesh vertex), got ",
                     shape_of(a));
     return FloatArray::ensure(a);
+}
+
+// The object behind a facekeep.Mesh / Occluders / FaceDetector argument. A TypeError
+// for anything else and for an instance made with T.__new__(T) and never constructed
+// (its C++ object does not exist: using it read freed or foreign memory).
+template <typename T>
+const T& live(py::handle obj, const char* name) {
+    const char* type = std::is_same_v<T, Mesh> ? "Mesh" : std::is_same_v<T, Occluders> ? "Occluders" : "FaceDetector";
+    const std::string what = std::string(name) == type ? std::string("this ") + type
+                                                         : std::string(name) + " (a " + type + ")";
+    if (!py::isinstance<T>(obj)) throw py::type_error(std::string(name) + " must be a facekeep " + type);
+    auto* inst = reinterpret_cast<py::detail::instance*>(obj.ptr());
+    auto vh = inst->get_value_and_holder(py::detail::get_type_info(typeid(T)));
+    if (!vh || !vh.holder_constructed() || !vh.value_ptr())
+        throw py::type_error(what + " was never constructed: create it with " + type + "(...)");
+    return *static_cast<const T*>(vh.value_ptr());
 }
 
 FloatArray new_floats(std::size_t n) { return FloatArray(static_cast<py::ssize_t>(n)); }
@@ -187,15 +205,16 @@ weld_tolerance: vertices closer than weld_tolerance x bounding-box diagonal are
                                  weld_tolerance);
              }),
              py::arg("positions"), py::arg("triangles"), py::arg("weld_tolerance") = 1e-6f)
-        .def_property_readonly("vertex_count", &Mesh::vertex_count, "Number of original vertices V.")
-        .def_property_readonly("triangle_count", &Mesh::triangle_count, "Number of triangles T as given.")
+        .def_property_readonly("vertex_count", [](py::handle self) { return live<Mesh>(self, "Mesh").vertex_count(); }, "Number of original vertices V.")
+        .def_property_readonly("triangle_count", [](py::handle self) { return live<Mesh>(self, "Mesh").triangle_count(); }, "Number of triangles T as given.")
         .def_property_readonly("valid_triangle_count", &Mesh::valid_triangle_count,
                                "Triangles whose corners weld onto 3 distinct nodes (the rest are skipped).")
-        .def_property_readonly("node_count", &Mesh::node_count, "Number of welded nodes (<= vertex_count).")
-        .def_property_readonly("diagonal", &Mesh::diagonal, "Length of the bounding-box diagonal.")
+        .def_property_readonly("node_count", [](py::handle self) { return live<Mesh>(self, "Mesh").node_count(); }, "Number of welded nodes (<= vertex_count).")
+        .def_property_readonly("diagonal", [](py::handle self) { return live<Mesh>(self, "Mesh").diagonal(); }, "Length of the bounding-box diagonal.")
         .def_property_readonly(
             "weld_map",
-            [](const Mesh& self) {
+            [](py::handle self_) {
+                const Mesh& self = live<Mesh>(self_, "Mesh");
                 const auto& map = self.vertex_node();
                 py::array_t<std::int32_t> out(static_cast<py::ssize_t>(map.size()));
                 std::copy(map.begin(), map.end(), out.mutable_data());
@@ -204,7 +223,8 @@ weld_tolerance: vertices closer than weld_tolerance x bounding-box diagonal are
             "int32[V]: the welded node of every vertex (nodes numbered by their lowest vertex).")
         .def(
             "neighbors",
-            [](const Mesh& self, py::ssize_t v) {
+            [](py::handle self_, py::ssize_t v) {
+                const Mesh& self = live<Mesh>(self_, "Mesh");
                 if (v < 0 || static_cast<std::size_t>(v) >= self.vertex_count())
                     throw py::index_error("vertex " + std::to_string(v) + " is out of range for " +
                                           std::to_string(self.vertex_count()) + " vertices");
@@ -218,16 +238,22 @@ weld_tolerance: vertices closer than weld_tolerance x bounding-box diagonal are
             "neighbouring position is given once, as its lowest vertex index; v's own seam twins are not listed.")
         .def(
             "bounds",
-            [](const Mesh& self) {
+            [](py::handle self_) {
+                const Mesh& self = live<Mesh>(self_, "Mesh");
                 auto b = self.bounds();
                 py::array_t<float> out({py::ssize_t{2}, py::ssize_t{3}});
                 std::copy(b.begin(), b.end(), out.mutable_data());
                 return out;
             },
             "bounds() -> float32[2, 3]: [[min x, min y, min z], [max x, max y, max z]].")
-        .def("component_count", &Mesh::component_count, py::call_guard<py::gil_scoped_release>(),
+        .def("component_count", [](py::handle self_) {
+                const Mesh& self = live<Mesh>(self_, "Mesh");
+                py::gil_scoped_release release;
+                return self.component_count();
+            },
              "Connected components of the welded mesh (isolated vertices count as one each).")
-        .def("__repr__", [](const Mesh& self) {
+        .def("__repr__", [](py::handle self_) {
+                const Mesh& self = live<Mesh>(self_, "Mesh");
             return "<facekeep.Mesh " + std::to_string(self.vertex_count()) + " vertices, " +
                    std::to_string(self.triangle_count()) + " triangles, " + std::to_string(self.node_count()) +
                    " welded nodes>";
@@ -245,18 +271,24 @@ int[Q, 3], Q >= 1. Also Occluders(mesh) to use a Mesh's own triangles.)doc")
                  return new Occluders(p.data(), static_cast<std::size_t>(p.shape(0)), t.data(), t.size() / 3);
              }),
              py::arg("positions"), py::arg("triangles"))
-        .def(py::init([](const Mesh& mesh) {
+        .def(py::init([](py::handle mesh_) {
+                const Mesh& mesh = live<Mesh>(mesh_, "mesh");
                  py::gil_scoped_release release;
                  return new Occluders(mesh.positions().data(), mesh.vertex_count(), mesh.triangles().data(),
                                       mesh.triangle_count());
              }),
              py::arg("mesh"))
-        .def_property_readonly("vertex_count", &Occluders::vertex_count)
-        .def_property_readonly("triangle_count", &Occluders::triangle_count)
+        .def_property_readonly("vertex_count", [](py::handle self) { return live<Occluders>(self, "Occluders").vertex_count(); })
+        .def_property_readonly("triangle_count", [](py::handle self) { return live<Occluders>(self, "Occluders").triangle_count(); })
         .def(
             "occluded",
-            [](const Occluders& self, py::object origin, py::object target) {
+            [](py::handle self_, py::object origin, py::object target) {
+                const Occluders& self = live<Occluders>(self_, "Occluders");
                 Vec3 o = vec3(origin, "origin"), t = vec3(target, "target");
+                for (int k = 0; k < 3; ++k)  // Embree aborts on rays it cannot represent
+                    if (!(std::fabs(o[k]) <= 1e17f && std::fabs(t[k]) <= 1e17f))
+                        value_error("origin and target must be finite points within -1e17..1e17, got (", o[0], ", ",
+                                    o[1], ", ", o[2], ") and (", t[0], ", ", t[1], ", ", t[2], ")");
                 float d[3] = {t[0] - o[0], t[1] - o[1], t[2] - o[2]};
                 return self.occluded(o.data(), d, 0.0f, 1.0f);
             },
@@ -310,10 +342,11 @@ is missing or does not load raises ValueError naming it.)doc")
              py::arg("cascade_files"), py::arg("scale_factor") = 1.1, py::arg("min_neighbors") = 3,
              py::arg("min_size") = 0, py::arg("max_size") = 0, py::arg("equalize") = true, py::arg("max_side") = 0,
              py::arg("confidence") = "neighbors", py::arg("crop") = true)
-        .def_property_readonly("cascade_files", &FaceDetector::cascade_files)
+        .def_property_readonly("cascade_files", [](py::handle self) { return live<FaceDetector>(self, "FaceDetector").cascade_files(); })
         .def(
             "detect",
-            [](const FaceDetector& self, py::object image, py::object rotations) {
+            [](py::handle self_, py::object image, py::object rotations) {
+                const FaceDetector& self = live<FaceDetector>(self_, "FaceDetector");
                 PyImage img = image_view(image);
                 std::vector<float> angles = rotation_list(rotations);
                 std::vector<Box> boxes;
@@ -333,7 +366,8 @@ searched). Rows: x, y, w, h in input pixels (origin top-left, clipped to the
 image) and the confidence.)doc")
         .def(
             "detect_details",
-            [](const FaceDetector& self, py::object image, py::object rotations) {
+            [](py::handle self_, py::object image, py::object rotations) {
+                const FaceDetector& self = live<FaceDetector>(self_, "FaceDetector");
                 PyImage img = image_view(image);
                 std::vector<float> angles = rotation_list(rotations);
                 std::vector<Box> boxes;
@@ -359,8 +393,10 @@ image) and the confidence.)doc")
 
     m.def(
         "score_view",
-        [](const Mesh& mesh, const Occluders& occluders, py::object view, py::object projection, int width,
+        [](py::handle mesh_, py::handle occluders_, py::object view, py::object projection, int width,
            int height, py::object rects, py::object scores, float depth_tolerance) {
+                const Mesh& mesh = live<Mesh>(mesh_, "mesh");
+                const Occluders& occluders = live<Occluders>(occluders_, "occluders");
             FloatArray v = float_array(view, "view", 4, 4);
             FloatArray p = float_array(projection, "projection", 4, 4);
             py::array r0 = as_numeric(rects, "rects", "fiu");
@@ -404,7 +440,8 @@ Boxes outside the image are clipped.)doc");
     auto morph = [&m](const char* name, void (*fn)(const Mesh&, const float*, float*, int), const char* doc) {
         m.def(
             name,
-            [fn](const Mesh& mesh, py::object scores, int iterations) {
+            [fn](py::handle mesh_, py::object scores, int iterations) {
+                const Mesh& mesh = live<Mesh>(mesh_, "mesh");
                 FloatArray s = per_vertex(scores, "scores", mesh);
                 FloatArray out = new_floats(mesh.vertex_count());
                 float* o = out.mutable_data();
@@ -428,7 +465,8 @@ Boxes outside the image are clipped.)doc");
 
     m.def(
         "label_groups",
-        [](const Mesh& mesh, py::object scores) {
+        [](py::handle mesh_, py::object scores) {
+                const Mesh& mesh = live<Mesh>(mesh_, "mesh");
             FloatArray s = per_vertex(scores, "scores", mesh);
             py::array_t<std::int32_t> labels(static_cast<py::ssize_t>(mesh.vertex_count()));
             std::int32_t* l = labels.mutable_data();
@@ -444,7 +482,8 @@ Boxes outside the image are clipped.)doc");
 
     m.def(
         "filter_groups",
-        [](const Mesh& mesh, py::object scores, py::object up, float keep_distance) {
+        [](py::handle mesh_, py::object scores, py::object up, float keep_distance) {
+                const Mesh& mesh = live<Mesh>(mesh_, "mesh");
             FloatArray s = per_vertex(scores, "scores", mesh);
             Vec3 u = vec3(up, "up");
             FloatArray out = new_floats(mesh.vertex_count());
@@ -516,7 +555,8 @@ biased_score) and labels (int32[V]).)doc");
         "Blender vertex groups.");
     m.def(
         "geodesic_dilate",
-        [](const Mesh& mesh, py::object values, float radius) {
+        [](py::handle mesh_, py::object values, float radius) {
+                const Mesh& mesh = live<Mesh>(mesh_, "mesh");
             FloatArray s = per_vertex(values, "values", mesh);
             FloatArray out = new_floats(mesh.vertex_count());
             float* o = out.mutable_data();
@@ -530,7 +570,8 @@ biased_score) and labels (int32[V]).)doc");
         "units) along the welded mesh edges, the same on coarse and dense meshes. Values above 1 count as 1.");
     m.def(
         "smooth",
-        [](const Mesh& mesh, py::object values, int iterations, float factor) {
+        [](py::handle mesh_, py::object values, int iterations, float factor) {
+                const Mesh& mesh = live<Mesh>(mesh_, "mesh");
             FloatArray s = per_vertex(values, "values", mesh);
             FloatArray out = new_floats(mesh.vertex_count());
             float* o = out.mutable_data();

@@ -31,4 +31,30 @@ inline void require_finite(const char* name, const float* values, std::size_t n,
              bad % row_width);
 }
 
+// Coordinates are at most this large in magnitude: squares and sums of them stay finite in
+// float (3.4e38), a ray between two such points is one Embree accepts (it aborts on ray
+// origins or directions above 1.8e18), and a character at 1e17 units is no character.
+constexpr float kMaxCoordinate = 1e17f;
+
+inline void require_coordinates(const char* name, const float* values, std::size_t n) {
+    require_finite(name, values, n, 3);
+    for (std::size_t i = 0; i < n; ++i)
+        if (std::fabs(values[i]) > kMaxCoordinate)
+            fail(name, "[", i / 3, ", ", i % 3, "] = ", values[i], " is outside the allowed range -1e17..1e17");
+}
+
+inline void require_non_negative(const char* name, const float* values, std::size_t n) {
+    require_finite(name, values, n, 1);
+    for (std::size_t i = 0; i < n; ++i)
+        if (values[i] < 0.0f) fail(name, "[", i, "] = ", values[i], " is negative; scores must be finite and >= 0");
+}
+
+// Iteration counts of the per-vertex stages: every stage costs O(V) per iteration.
+constexpr int kMaxIterations = 1000;
+
+inline void require_iterations(int iterations) {
+    if (iterations < 0 || iterations > kMaxIterations)
+        fail("iterations must be in 0..", kMaxIterations, ", got ", iterations);
+}
+
 }  // namespace facekeep::detail

@@ -10,14 +10,182 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/objdetect.hpp>
 
+#include <opencv2/core/persistence.hpp>
+
 #include <algorithm>
+#include <climits>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <mutex>
+#include <string>
 
 #include "check.h"
 
 namespace facekeep {
+
+// -- what a cascade file must hold before OpenCV may load it ------------------------------
+//
+// OpenCV's CascadeClassifier trusts its XML: a feature rectangle outside the detection
+// window, a node index past the tree, more than three rectangles per Haar feature or a
+// leaf count that does not match the node count make detectMultiScale read and write out
+// of bounds (a crafted file crashed the process). The checks below mirror what
+// cascadedetect.cpp's Data::read and the Haar/LBP Feature::read take from the file, so
+// only a structure that OpenCV evaluates within bounds is loaded; anything else is a
+// std::invalid_argument naming the file and the first problem.
+namespace {
+
+constexpr int kMaxWindow = 512;           // detection window side, pixels (stock cascades: 20..45)
+constexpr std::size_t kMaxCount = 1000000;  // stages, trees, nodes, features: far above any real cascade
+
+class CascadeCheck {
+public:
+    explicit CascadeCheck(const std::string& file) : file_(file) {}
+
+    void run() {
+        cv::FileStorage fs;
+        try {
+            if (!fs.open(file_, cv::FileStorage::READ)) bad("it is not an OpenCV XML/YAML file");
+        } catch (const cv::Exception& e) {
+            bad("it does not parse (", e.err, ")");
+        }
+        const cv::FileNode root = fs.getFirstTopLevelNode();
+        if (root.empty() || !root.isMap()) bad("it holds no cascade");
+        if (text(root["stageType"]) != "BOOST")
+            bad("stageType must be BOOST (an old-format cascade must be converted with OpenCV 3)");
+        const std::string feature_type = text(root["featureType"]);
+        if (feature_type != "HAAR" && feature_type != "LBP") bad("featureType must be HAAR or LBP, got '", feature_type, "'");
+        lbp_ = feature_type == "LBP";
+        width_ = integer(root["width"], "width", 4, kMaxWindow);
+        height_ = integer(root["height"], "height", 4, kMaxWindow);
+        const cv::FileNode params = root["featureParams"];
+        if (!params.isMap()) bad("featureParams is missing");
+        const int categories = integer(params["maxCatCount"], "featureParams.maxCatCount", 0, 256);
+        if (categories != (lbp_ ? 256 : 0))
+            bad("featureParams.maxCatCount must be ", lbp_ ? 256 : 0, " for ", feature_type, ", got ", categories);
+        const cv::FileNode features = root["features"];
+        feature_count_ = sequence(features, "features");
+        for (std::size_t i = 0; i < feature_count_; ++i) check_feature(features[static_cast<int>(i)], i);
+        const cv::FileNode stages = root["stages"];
+        const std::size_t stage_count = sequence(stages, "stages");
+        for (std::size_t s = 0; s < stage_count; ++s) check_stage(stages[static_cast<int>(s)], s);
+    }
+
+private:
+    template <typename... Parts>
+    [[noreturn]] void bad(const Parts&... parts) const {
+        detail::fail("cascade file '", file_, "' is refused: ", parts...);
+    }
+
+    static std::string text(const cv::FileNode& n) { return n.isString() ? n.string() : std::string(); }
+
+    static bool number(const cv::FileNode& n) { return n.isInt() || n.isReal(); }
+
+    int integer(const cv::FileNode& n, const std::string& what, long long lo, long long hi) const {
+        if (!number(n)) bad(what, " must be a number");
+        const double v = n.real();
+        if (!(v >= static_cast<double>(lo) && v <= static_cast<double>(hi)) || v != std::floor(v))
+            bad(what, " must be a whole number in ", lo, "..", hi, ", got ", v);
+        return static_cast<int>(v);
+    }
+
+    double real(const cv::FileNode& n, const std::string& what) const {
+        if (!number(n)) bad(what, " must be a number");
+        const double v = n.real();
+        if (!std::isfinite(v) || std::fabs(v) > 1e30) bad(what, " must be a finite number, got ", v);
+        return v;
+    }
+
+    std::size_t sequence(const cv::FileNode& n, const std::string& what) const {
+        if (!n.isSeq() || n.size() == 0) bad(what, " must be a non-empty list");
+        if (n.size() > kMaxCount) bad(what, " has ", n.size(), " entries, more than ", kMaxCount);
+        return n.size();
+    }
+
+    // numbers of a list such as "2 7 16 4 -1.", exactly `count` of them
+    std::vector<double> numbers(const cv::FileNode& n, std::size_t count, const std::string& what) const {
+        if (!n.isSeq() || n.size() != count) bad(what, " must hold exactly ", count, " numbers");
+        std::vector<double> out;
+        for (std::size_t i = 0; i < count; ++i) out.push_back(real(n[static_cast<int>(i)], what));
+        return out;
+    }
+
+    void check_feature(const cv::FileNode& f, std::size_t i) const {
+        const std::string what = "features[" + std::to_string(i) + "]";
+        if (!f.isMap()) bad(what, " must be a map");
+        if (lbp_) {
+            // a 3 x 3 grid of blocks of w x h from (x, y)
+            const auto r = numbers(f["rect"], 4, what + ".rect");
+            check_rect(r[0], r[1], 3 * r[2], 3 * r[3], r[2], r[3], what + ".rect");
+            return;
+        }
+        const cv::FileNode rects = f["rects"];
+        if (!rects.isSeq() || rects.size() < 1 || rects.size() > 3)
+            bad(what, ".rects must hold 1 to 3 rectangles");
+        const bool tilted = !f["tilted"].empty() && integer(f["tilted"], what + ".tilted", 0, 1) == 1;
+        for (std::size_t k = 0; k < rects.size(); ++k) {
+            const std::string rw = what + ".rects[" + std::to_string(k) + "]";
+            const auto r = numbers(rects[static_cast<int>(k)], 5, rw);
+            if (tilted) {
+                // a 45-degree rectangle: from (x, y) w to the lower right, h to the lower left
+                if (r[0] - r[3] < 0) bad(rw, " (tilted) reaches left of the window");
+                check_rect(r[0] - r[3], r[1], r[2] + r[3], r[2] + r[3], r[2], r[3], rw);
+            } else {
+                check_rect(r[0], r[1], r[2], r[3], r[2], r[3], rw);
+            }
+        }
+    }
+
+    // (x, y) and the extent (ex, ey) the feature reads must lie inside the window; w, h >= 1
+    void check_rect(double x, double y, double ex, double ey, double w, double h, const std::string& what) const {
+        for (double v : {x, y, w, h})
+            if (v != std::floor(v)) bad(what, " must hold whole pixel numbers");
+        if (w < 1 || h < 1) bad(what, " must have a width and height >= 1");
+        if (x < 0 || y < 0 || x + ex > width_ || y + ey > height_)
+            bad(what, " (", x, " ", y, " ", w, " ", h, ") lies outside the ", width_, "x", height_, " window");
+    }
+
+    void check_stage(const cv::FileNode& stage, std::size_t s) const {
+        const std::string what = "stages[" + std::to_string(s) + "]";
+        if (!stage.isMap()) bad(what, " must be a map");
+        real(stage["stageThreshold"], what + ".stageThreshold");
+        const cv::FileNode trees = stage["weakClassifiers"];
+        const std::size_t tree_count = sequence(trees, what + ".weakClassifiers");
+        const std::size_t node_step = lbp_ ? 3 + 8 : 4;  // left, right, feature, then 8 subset words or a threshold
+        for (std::size_t t = 0; t < tree_count; ++t) {
+            const std::string tw = what + ".weakClassifiers[" + std::to_string(t) + "]";
+            const cv::FileNode tree = trees[static_cast<int>(t)];
+            if (!tree.isMap()) bad(tw, " must be a map");
+            const cv::FileNode nodes = tree["internalNodes"], leaves = tree["leafValues"];
+            const std::size_t n_values = sequence(nodes, tw + ".internalNodes");
+            if (n_values % node_step) bad(tw, ".internalNodes must hold ", node_step, " numbers per node");
+            const long long node_count = static_cast<long long>(n_values / node_step);
+            if (sequence(leaves, tw + ".leafValues") != static_cast<std::size_t>(node_count + 1))
+                bad(tw, ".leafValues must hold one more value than there are nodes (", node_count + 1, ")");
+            for (std::size_t k = 0; k < leaves.size(); ++k) real(leaves[static_cast<int>(k)], tw + ".leafValues");
+            for (long long n = 0; n < node_count; ++n) {
+                const int base = static_cast<int>(n * node_step);
+                const std::string nw = tw + " node " + std::to_string(n);
+                // a child is a later node (> 0, so no cycles) or a leaf (<= 0, -index)
+                for (int c = 0; c < 2; ++c) {
+                    const int child = integer(nodes[base + c], nw + (c ? " right" : " left"), -node_count, node_count - 1);
+                    if (child > 0 && child <= n) bad(nw, " points back to node ", child);
+                }
+                integer(nodes[base + 2], nw + " feature", 0, static_cast<long long>(feature_count_) - 1);
+                for (std::size_t k = 3; k < node_step; ++k)
+                    lbp_ ? (void)integer(nodes[base + static_cast<int>(k)], nw + " subset", INT32_MIN, INT32_MAX)
+                         : (void)real(nodes[base + static_cast<int>(k)], nw + " threshold");
+            }
+        }
+    }
+
+    std::string file_;
+    bool lbp_ = false;
+    int width_ = 0, height_ = 0;
+    std::size_t feature_count_ = 0;
+};
+
+}  // namespace
 
 struct FaceDetector::Impl {
     std::vector<cv::CascadeClassifier> cascades;
@@ -28,16 +196,23 @@ FaceDetector::FaceDetector(const std::vector<std::string>& cascade_files, const 
     : impl_(std::make_unique<Impl>()), files_(cascade_files), options_(options) {
     using detail::fail;
     if (cascade_files.empty()) fail("cascade_files is empty: give at least one OpenCV cascade XML file");
-    if (!(options.scale_factor > 1.0) || !std::isfinite(options.scale_factor))
-        fail("scale_factor must be > 1, got ", options.scale_factor);
-    if (options.min_neighbors < 0) fail("min_neighbors must be >= 0, got ", options.min_neighbors);
-    if (options.min_size < 0) fail("min_size must be >= 0, got ", options.min_size);
-    if (options.max_size < 0) fail("max_size must be >= 0, got ", options.max_size);
+    // the number of scales searched grows as 1 / log(scale_factor): 1.01 is ~330 scales at 512 px
+    if (!(options.scale_factor >= 1.01 && options.scale_factor <= 10.0))
+        fail("scale_factor must be in 1.01..10, got ", options.scale_factor);
+    if (options.min_neighbors < 0 || options.min_neighbors > 1000)
+        fail("min_neighbors must be in 0..1000, got ", options.min_neighbors);
+    constexpr int kMaxPixels = 1 << 16;
+    if (options.min_size < 0 || options.min_size > kMaxPixels)
+        fail("min_size must be in 0..", kMaxPixels, ", got ", options.min_size);
+    if (options.max_size < 0 || options.max_size > kMaxPixels)
+        fail("max_size must be in 0..", kMaxPixels, ", got ", options.max_size);
     if (options.max_size > 0 && options.max_size < options.min_size)
         fail("max_size (", options.max_size, ") is smaller than min_size (", options.min_size, ")");
-    if (options.max_side < 0) fail("max_side must be >= 0, got ", options.max_side);
+    if (options.max_side < 0 || options.max_side > kMaxPixels)
+        fail("max_side must be in 0..", kMaxPixels, ", got ", options.max_side);
     for (const auto& file : cascade_files) {
         if (!std::ifstream(file).good()) fail("cascade file '", file, "' does not exist or cannot be read");
+        CascadeCheck(file).run();
         cv::CascadeClassifier c;
         bool loaded = false;
         try {
@@ -112,6 +287,15 @@ cv::Rect foreground(const cv::Mat& gray) {
 }  // namespace
 
 std::vector<Box> FaceDetector::detect(const ImageView& image, const std::vector<float>& rotations) const {
+    try {
+        return detect_unchecked(image, rotations);
+    } catch (const cv::Exception& e) {  // OpenCV's own assertion text is no message for a user
+        detail::fail("face detection failed on a ", image.width, "x", image.height, " image: ", e.err, " (in ",
+                     e.func, ")");
+    }
+}
+
+std::vector<Box> FaceDetector::detect_unchecked(const ImageView& image, const std::vector<float>& rotations) const {
     for (float a : rotations)
         if (!std::isfinite(a)) detail::fail("rotations holds a non-finite angle (", a, ")");
     cv::Mat gray = to_gray8(image);

@@ -46,7 +46,7 @@ int label_nodes(const Mesh& mesh, const std::vector<float>& nodes, std::vector<s
 }  // namespace
 
 int label_groups(const Mesh& mesh, const float* scores, std::int32_t* labels) {
-    detail::require_finite("scores", scores, mesh.vertex_count(), 1);
+    detail::require_non_negative("scores", scores, mesh.vertex_count());
     std::vector<std::int32_t> node_label;
     int groups = label_nodes(mesh, gather_nodes(mesh, scores), node_label);
     const auto& map = mesh.vertex_node();
@@ -57,7 +57,7 @@ int label_groups(const Mesh& mesh, const float* scores, std::int32_t* labels) {
 FilterInfo filter_groups(const Mesh& mesh, const float* scores, const std::array<float, 3>& up,
                          float keep_distance, float* filtered) {
     using detail::fail;
-    detail::require_finite("scores", scores, mesh.vertex_count(), 1);
+    detail::require_non_negative("scores", scores, mesh.vertex_count());
     if (!std::isfinite(keep_distance) || keep_distance < 0.0f)
         fail("keep_distance must be a finite value >= 0, got ", keep_distance);
     const Vec3 u = frame_from_up(up)[2];  // validates and normalises up

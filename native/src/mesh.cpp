@@ -147,7 +147,7 @@ Mesh::Mesh(const float* positions, std::size_t vertex_count, const std::uint32_t
         fail("positions has ", vertex_count, " rows, more than 32-bit indices can address");
     if (!std::isfinite(weld_tolerance) || weld_tolerance < 0.0f)
         fail("weld_tolerance must be a finite value >= 0, got ", weld_tolerance);
-    detail::require_finite("positions", positions, 3 * vertex_count, 3);
+    detail::require_coordinates("positions", positions, 3 * vertex_count);
     for (std::size_t i = 0; i < 3 * triangle_count; ++i)
         if (triangles[i] >= vertex_count)
             fail("triangles[", i / 3, ", ", i % 3, "] = ", triangles[i], " is out of range for ", vertex_count,
@@ -236,8 +236,10 @@ std::vector<std::uint32_t> Mesh::neighbors(std::size_t v) const {
 }
 
 float Mesh::diagonal() const {
-    float dx = bounds_[3] - bounds_[0], dy = bounds_[4] - bounds_[1], dz = bounds_[5] - bounds_[2];
-    return std::sqrt(dx * dx + dy * dy + dz * dz);
+    // in double: float squares of extents near 1e19 overflow, near 1e-20 underflow to 0
+    const double dx = double(bounds_[3]) - bounds_[0], dy = double(bounds_[4]) - bounds_[1],
+                 dz = double(bounds_[5]) - bounds_[2];
+    return static_cast<float>(std::sqrt(dx * dx + dy * dy + dz * dz));
 }
 
 std::size_t Mesh::component_count() const {

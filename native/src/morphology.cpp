@@ -14,8 +14,8 @@ namespace facekeep {
 namespace {
 
 std::vector<float> checked_nodes(const Mesh& mesh, const float* scores, int iterations) {
-    if (iterations < 0) detail::fail("iterations must be >= 0, got ", iterations);
-    detail::require_finite("scores", scores, mesh.vertex_count(), 1);
+    detail::require_iterations(iterations);
+    detail::require_non_negative("scores", scores, mesh.vertex_count());
     return gather_nodes(mesh, scores);
 }
 
@@ -36,6 +36,7 @@ void dilate_nodes(const Mesh& mesh, std::vector<float>& cur, int iterations) {
                 }
             if (count) cur[n] = static_cast<float>(sum / count);
         }
+        if (cur == prev) break;  // converged: further iterations change nothing
     }
 }
 
@@ -53,6 +54,7 @@ void erode_nodes(const Mesh& mesh, std::vector<float>& cur, int iterations) {
                     break;
                 }
         }
+        if (cur == prev) break;  // converged
     }
 }
 

@@ -50,7 +50,7 @@ Occluders::Occluders(const float* positions, std::size_t vertex_count, const std
     if (triangle_count == 0) fail("triangles is empty: occluders need at least one triangle");
     if (vertex_count >= std::numeric_limits<std::uint32_t>::max())
         fail("positions has ", vertex_count, " rows, more than 32-bit indices can address");
-    detail::require_finite("positions", positions, 3 * vertex_count, 3);
+    detail::require_coordinates("positions", positions, 3 * vertex_count);
     for (std::size_t i = 0; i < 3 * triangle_count; ++i)
         if (triangles[i] >= vertex_count)
             fail("triangles[", i / 3, ", ", i % 3, "] = ", triangles[i], " is out of range for ", vertex_count,
@@ -89,8 +89,18 @@ Occluders::Occluders(const float* positions, std::size_t vertex_count, const std
 
 Occluders::~Occluders() = default;
 
+namespace {
+// Embree asserts (and aborts) on a ray whose origin or direction is not finite or above 1.844e18.
+bool representable(const float* origin, const float* direction, float t_near, float t_far) {
+    constexpr float kLarge = 1.8e18f;
+    for (int k = 0; k < 3; ++k)
+        if (!(std::fabs(origin[k]) <= kLarge && std::fabs(direction[k]) <= kLarge)) return false;
+    return std::isfinite(t_near) && !std::isnan(t_far);
+}
+}  // namespace
+
 bool Occluders::occluded(const float origin[3], const float direction[3], float t_near, float t_far) const {
-    if (!(t_far > t_near)) return false;
+    if (!(t_far > t_near) || !representable(origin, direction, t_near, t_far)) return false;
     RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     RTCRay ray;
@@ -134,7 +144,8 @@ void Occluders::occluded_batch(std::size_t n, const float* origins, const float*
                 rays.mask[k] = std::numeric_limits<unsigned>::max();
                 rays.id[k] = static_cast<unsigned>(k);
                 rays.flags[k] = 0;
-                valid[k] = t_far[r] > t_near[r] ? -1 : 0;
+                valid[k] = t_far[r] > t_near[r] &&
+                                   representable(origins + 3 * r, directions + 3 * r, t_near[r], t_far[r]) ? -1 : 0;
             }
             rtcOccluded8(valid, impl_->scene, &context, &rays);
             for (int k = 0; k < 8; ++k) out[i + k] = valid[k] && rays.tfar[k] < 0.0f;

@@ -45,8 +45,9 @@ std::array<Vec3, 3> frame_from_up(const Vec3& up) {
 }
 
 std::vector<Vec3> latlong_directions(int n_long, int n_lat, const Vec3& up) {
-    if (n_long < 1) detail::fail("n_long must be >= 1, got ", n_long);
-    if (n_lat < 1) detail::fail("n_lat must be >= 1, got ", n_lat);
+    constexpr int kMaxSteps = 1000;  // 1000 x 1000 directions: far more than any view plan renders
+    if (n_long < 1 || n_long > kMaxSteps) detail::fail("n_long must be in 1..", kMaxSteps, ", got ", n_long);
+    if (n_lat < 1 || n_lat > kMaxSteps) detail::fail("n_lat must be in 1..", kMaxSteps, ", got ", n_lat);
     auto f = frame_from_up(up);
     D3 front = from_vec(f[0]), side = from_vec(f[1]), u = from_vec(f[2]);
     std::vector<Vec3> out;

@@ -8,6 +8,8 @@
 // accumulate.
 #include "facekeep/scoring.h"
 
+#include <glm/glm.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -21,48 +23,22 @@ struct Circle {
     float cx, cy, r, weight;
 };
 
-// Row-major 4x4 inverse by cofactors in double; returns false when singular.
+// Row-major 4x4 inverse in double (GLM); false when the matrix is singular. The test is
+// scale-free: the inverse must reproduce the identity, which holds for a camera 1 km from the
+// origin as for one at 1 mm (a determinant threshold depends on the translation's units).
 bool invert4(const float m[16], double out[16]) {
-    double a[16];
-    for (int i = 0; i < 16; ++i) a[i] = m[i];
-    double inv[16];
-    inv[0] = a[5] * a[10] * a[15] - a[5] * a[11] * a[14] - a[9] * a[6] * a[15] + a[9] * a[7] * a[14] +
-             a[13] * a[6] * a[11] - a[13] * a[7] * a[10];
-    inv[4] = -a[4] * a[10] * a[15] + a[4] * a[11] * a[14] + a[8] * a[6] * a[15] - a[8] * a[7] * a[14] -
-             a[12] * a[6] * a[11] + a[12] * a[7] * a[10];
-    inv[8] = a[4] * a[9] * a[15] - a[4] * a[11] * a[13] - a[8] * a[5] * a[15] + a[8] * a[7] * a[13] +
-             a[12] * a[5] * a[11] - a[12] * a[7] * a[9];
-    inv[12] = -a[4] * a[9] * a[14] + a[4] * a[10] * a[13] + a[8] * a[5] * a[14] - a[8] * a[6] * a[13] -
-              a[12] * a[5] * a[10] + a[12] * a[6] * a[9];
-    inv[1] = -a[1] * a[10] * a[15] + a[1] * a[11] * a[14] + a[9] * a[2] * a[15] - a[9] * a[3] * a[14] -
-             a[13] * a[2] * a[11] + a[13] * a[3] * a[10];
-    inv[5] = a[0] * a[10] * a[15] - a[0] * a[11] * a[14] - a[8] * a[2] * a[15] + a[8] * a[3] * a[14] +
-             a[12] * a[2] * a[11] - a[12] * a[3] * a[10];
-    inv[9] = -a[0] * a[9] * a[15] + a[0] * a[11] * a[13] + a[8] * a[1] * a[15] - a[8] * a[3] * a[13] -
-             a[12] * a[1] * a[11] + a[12] * a[3] * a[9];
-    inv[13] = a[0] * a[9] * a[14] - a[0] * a[10] * a[13] - a[8] * a[1] * a[14] + a[8] * a[2] * a[13] +
-              a[12] * a[1] * a[10] - a[12] * a[2] * a[9];
-    inv[2] = a[1] * a[6] * a[15] - a[1] * a[7] * a[14] - a[5] * a[2] * a[15] + a[5] * a[3] * a[14] +
-             a[13] * a[2] * a[7] - a[13] * a[3] * a[6];
-    inv[6] = -a[0] * a[6] * a[15] + a[0] * a[7] * a[14] + a[4] * a[2] * a[15] - a[4] * a[3] * a[14] -
-             a[12] * a[2] * a[7] + a[12] * a[3] * a[6];
-    inv[10] = a[0] * a[5] * a[15] - a[0] * a[7] * a[13] - a[4] * a[1] * a[15] + a[4] * a[3] * a[13] +
-              a[12] * a[1] * a[7] - a[12] * a[3] * a[5];
-    inv[14] = -a[0] * a[5] * a[14] + a[0] * a[6] * a[13] + a[4] * a[1] * a[14] - a[4] * a[2] * a[13] -
-              a[12] * a[1] * a[6] + a[12] * a[2] * a[5];
-    inv[3] = -a[1] * a[6] * a[11] + a[1] * a[7] * a[10] + a[5] * a[2] * a[11] - a[5] * a[3] * a[10] -
-             a[9] * a[2] * a[7] + a[9] * a[3] * a[6];
-    inv[7] = a[0] * a[6] * a[11] - a[0] * a[7] * a[10] - a[4] * a[2] * a[11] + a[4] * a[3] * a[10] +
-             a[8] * a[2] * a[7] - a[8] * a[3] * a[6];
-    inv[11] = -a[0] * a[5] * a[11] + a[0] * a[7] * a[9] + a[4] * a[1] * a[11] - a[4] * a[3] * a[9] -
-              a[8] * a[1] * a[7] + a[8] * a[3] * a[5];
-    inv[15] = a[0] * a[5] * a[10] - a[0] * a[6] * a[9] - a[4] * a[1] * a[10] + a[4] * a[2] * a[9] +
-              a[8] * a[1] * a[6] - a[8] * a[2] * a[5];
-    double det = a[0] * inv[0] + a[1] * inv[4] + a[2] * inv[8] + a[3] * inv[12];
-    double scale = 0.0;
-    for (double v : a) scale = std::max(scale, std::fabs(v));
-    if (!std::isfinite(det) || scale == 0.0 || std::fabs(det) <= 1e-12 * std::pow(scale, 4)) return false;
-    for (int i = 0; i < 16; ++i) out[i] = inv[i] / det;
+    glm::dmat4 a;  // GLM is column-major: a[column][row]
+    for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) a[c][r] = m[4 * r + c];
+    const double det = glm::determinant(a);
+    if (!std::isfinite(det) || det == 0.0) return false;
+    const glm::dmat4 inv = glm::inverse(a);
+    const glm::dmat4 id = a * inv;
+    for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) {
+            if (!std::isfinite(inv[c][r]) || std::fabs(id[c][r] - (r == c ? 1.0 : 0.0)) > 1e-6) return false;
+            out[4 * r + c] = inv[c][r];
+        }
     return true;
 }
 
@@ -100,6 +76,9 @@ std::size_t score_view(const Mesh& mesh, const Occluders& occluders, const float
     const float* p = mesh.positions().data();
     const bool ortho = projection[12] == 0.0f && projection[13] == 0.0f && projection[14] == 0.0f;
     const double cam[3] = {view_inv[3] / view_inv[15], view_inv[7] / view_inv[15], view_inv[11] / view_inv[15]};
+    for (double c : cam)  // rays start there (or on the camera plane): Embree needs them representable
+        if (!(std::fabs(c) <= 1e17))
+            fail("view puts the camera at (", cam[0], ", ", cam[1], ", ", cam[2], "), outside -1e17..1e17");
 
     // project every vertex; keep those that fall in a circle
     const float fw = static_cast<float>(width), fh = static_cast<float>(height);

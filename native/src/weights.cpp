@@ -43,7 +43,7 @@ void importance_weights(const float* scores, std::size_t n, float* out) {
 }
 
 void smooth(const Mesh& mesh, const float* values, float* out, int iterations, float factor) {
-    if (iterations < 0) detail::fail("iterations must be >= 0, got ", iterations);
+    detail::require_iterations(iterations);
     if (!(factor >= 0.0f && factor <= 1.0f)) detail::fail("factor must be in [0, 1], got ", factor);
     detail::require_finite("values", values, mesh.vertex_count(), 1);
     const auto& off = mesh.node_offsets();
@@ -58,6 +58,7 @@ void smooth(const Mesh& mesh, const float* values, float* out, int iterations, f
             for (std::uint32_t k = b; k < e; ++k) sum += prev[adj[k]];
             cur[n] = static_cast<float>((1.0 - factor) * prev[n] + factor * sum / (e - b));
         }
+        if (cur == prev) break;  // a fixed point: further iterations change nothing
     }
     scatter_nodes(mesh, cur, out);
 }

@@ -174,9 +174,8 @@ def test_detect_arguments_and_names():
     assert s.passes == ("shading",) and not s.refine
     names = batch.output_names(args.inputs)
     assert names[2] == "y" and names[0] != names[1] and all(n.startswith("x_") for n in names[:2])
-    # the worker command line parses back to the same settings
-    worker = batch.parse(["detect", "c/y.obj", *batch.worker_options(args), "--worker"])
-    assert batch.settings_from(worker) == s and worker.export == args.export
+    # workers get the settings as JSON: the round trip is exact
+    assert type(s).from_dict(json.loads(json.dumps(s.to_dict()))) == s
 
 
 def test_report_measures(tmp_path, face_image):

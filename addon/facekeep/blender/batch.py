@@ -1,11 +1,15 @@
 """The batch worker: import one file after another, detect, save and export, report.
 
-Every output is written under a temporary name and renamed when complete; an
-input that fails gets an error report and none of its outputs are left behind.
-The input file itself is only ever read.
+The coordinator (core/batch.py) gives a worker a job file: the run id, the
+settings, the inputs and their output names. Every output is written under a
+temporary name and renamed when complete (core.files.OutputDir); an input that
+fails gets an error report and none of its outputs are left behind. The inputs
+are only ever read: a target that is an input is refused.
 """
+import ctypes
 import json
 import os
+import signal
 import sys
 import tempfile
 import time
@@ -15,7 +19,9 @@ import zipfile
 import bpy
 
 from ..core import batch as core_batch
+from ..core import files
 from ..core.errors import FaceKeepError
+from ..core.settings import Settings
 from . import export, write
 from .compat import fix_numpy_bool
 from .job import DetectJob
@@ -79,17 +85,14 @@ def character(names):
     return objs
 
 
-def _save_blend(path):
-    tmp = path + ".part.blend"
-    try:
-        bpy.ops.wm.save_as_mainfile(filepath=tmp, copy=True, compress=True)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+def _save_blend(path, atomic):
+    with atomic(path) as tmp:
+        res = bpy.ops.wm.save_as_mainfile(filepath=tmp, copy=True, compress=True)
+        if 'FINISHED' not in res:
+            raise FaceKeepError(f"Blender could not save {path}")
 
 
-def process(path, name, args, settings, out_dir):
+def process(path, name, job, settings, out):
     """One input; returns its report (status ok or no_face). Raises on failure."""
     t0 = time.perf_counter()
     outputs = []
@@ -99,28 +102,28 @@ def process(path, name, args, settings, out_dir):
             import_input(path, tmp)
             bpy.context.preferences.filepaths.save_version = 0
             load_seconds = time.perf_counter() - t
-            objs = character(args.objects)
-            job = DetectJob(bpy.context, settings, objects=objs)
-            result = job.run(report=lambda m: None)
+            objs = character(job["objects"])
+            det = DetectJob(bpy.context, settings, objects=objs)
+            result = det.run(report=lambda m: None)
             timings = dict(result.timings, load=round(load_seconds, 4))
-            if args.decimate is not None:
+            if job["decimate"] is not None:
                 t = time.perf_counter()
                 height = write.model_height(objs, settings.up)
                 for o in objs:
-                    write.add_decimate(o, settings.group_name, args.decimate, height)
+                    write.add_decimate(o, settings.group_name, job["decimate"], height)
                 timings["decimate"] = round(time.perf_counter() - t, 4)
             t = time.perf_counter()
-            blend = os.path.join(out_dir, name + ".blend")
-            _save_blend(blend)
+            blend = out.target(name + ".blend")
+            _save_blend(blend, out.atomic)
             outputs.append(blend)
-            for fmt in args.export:
+            for fmt in job["export"]:
                 if fmt == "weights":
-                    target = os.path.join(out_dir, name + ".weights")
+                    target = out.target(name + ".weights")
                     write.write_weights_file(target, [(o.name, write.group_weights(o, settings.group_name))
-                                                      for o in objs], settings.importance)
+                                                      for o in objs], settings.importance, atomic=out.atomic)
                 else:
-                    target = export.export_lod(bpy.context, objs, os.path.join(out_dir, name + "." + fmt),
-                                               fmt.upper())
+                    target = export.export_lod(bpy.context, objs, out.target(name + "." + fmt), fmt.upper(),
+                                               atomic=out.atomic)
                 outputs.append(target)
             timings["save"] = round(time.perf_counter() - t, 4)
     except BaseException:
@@ -140,29 +143,39 @@ def process(path, name, args, settings, out_dir):
             "seconds": timings, "settings": settings.to_dict(), "outputs": outputs}
 
 
-def run_worker(args):
-    settings = core_batch.settings_from(args)
-    # the coordinator names the outputs (over all inputs, so that shards and re-runs agree)
-    names = dict(zip(args.inputs, core_batch.output_names(args.inputs)))
-    names.update(json.loads(os.environ.get("FACEKEEP_BATCH_NAMES", "{}")))
-    os.makedirs(args.output_dir, exist_ok=True)
-    total = os.environ.get("FACEKEEP_BATCH_TOTAL", str(len(args.inputs)))
+def _die_with(parent_pid):
+    """End this worker when the coordinator ends, also when it is killed (Linux)."""
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != parent_pid:  # the coordinator was gone before prctl took effect
+        os._exit(1)
+
+
+def run_worker(job_path):
+    with open(job_path) as f:
+        job = json.load(f)
+    _die_with(job["coordinator_pid"])
+    settings = Settings.from_dict(job["settings"]).validate()
+    out = files.OutputDir(job["output_dir"], job["run_id"], protect=job["protect"])
     crash_on = os.environ.get("FACEKEEP_TEST_CRASH_ON")  # tests: make this worker die like a segfault
-    for path in args.inputs:
-        name = names[path]
+    for item in job["items"]:
+        path, name = item["input"], item["name"]
         t = time.perf_counter()
         if crash_on and os.path.basename(path) == crash_on:
-            os._exit(139)
+            os.kill(os.getpid(), signal.SIGKILL)
         try:
-            report = process(path, name, args, settings, args.output_dir)
+            report = process(path, name, job, settings, out)
         except FaceKeepError as exc:
-            report = {"input": os.path.abspath(path), "name": name, "status": "error", "message": str(exc)}
+            report = {"input": path, "name": name, "status": "error", "message": str(exc)}
         except Exception as exc:  # anything else: report it with its cause, go on with the next file
-            report = {"input": os.path.abspath(path), "name": name, "status": "error",
+            report = {"input": path, "name": name, "status": "error",
                       "message": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()}
-        core_batch.write_json_atomic(core_batch.report_path(args.output_dir, name), report)
+        report["run_id"] = job["run_id"]
+        out.write_json(core_batch.report_path(out.path, name), report)
         conf = report.get("confidence")
         extra = f" confidence {conf:.2f}" if conf is not None else ""
         print(f"[facekeep] {report['status']:7s} {os.path.basename(path)} ({time.perf_counter() - t:.1f} s)"
-              f"{extra}: {report['message']} [of {total}]", file=sys.stderr, flush=True)
+              f"{extra}: {report['message']} [of {job['total']}]", file=sys.stderr, flush=True)
     return 0

@@ -17,6 +17,7 @@ import numpy as np
 from mathutils.bvhtree import BVHTree
 
 from ..core import batch as core_batch
+from ..core import files
 from ..core import report as rep
 from ..core.errors import FaceKeepError
 from ..core.images import heat_colors, ssim
@@ -204,11 +205,7 @@ def run_evaluate(args):
               "decimate": {"cap": write.DECIMATE_CAP, "strength": write.DECIMATE_STRENGTH},
               "machine": f"{platform.node()} · {os.cpu_count()} cores · Blender {bpy.app.version_string}",
               "samples": samples}
-    core_batch.write_json_atomic(os.path.join(args.output_dir, "report.json"), report)
-    html_path = os.path.join(args.output_dir, "report.html")
-    tmp = html_path + ".part"
-    with open(tmp, "w") as f:
-        f.write(rep.render_html(report, pictures))
-    os.replace(tmp, html_path)
+    files.write_json(os.path.join(args.output_dir, "report.json"), report)
+    html_path = files.write_text(os.path.join(args.output_dir, "report.html"), rep.render_html(report, pictures))
     print(f"[facekeep] report: {html_path}", file=sys.stderr, flush=True)
     return 1 if failed else 0

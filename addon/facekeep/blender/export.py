@@ -3,18 +3,28 @@ import os
 
 import bpy
 
+from ..core import files
 from ..core.errors import FaceKeepError
 from .compat import fix_numpy_bool
 
 
-def export_lod(context, objects, path, fmt):
+def export_lod(context, objects, path, fmt, atomic=None):
     """Write `objects` (modifiers applied) to path as GLB, FBX or OBJ; the selection and the
-    active object are restored afterwards. The file is written next to its target and
-    renamed, so a failure leaves no half-written file."""
+    active object are restored afterwards. The file is written under a temporary name and
+    renamed (`atomic(path)`, core.files.atomic_path by default, which also refuses to
+    replace the open .blend file), so a failure leaves no half-written file."""
     ext = {"GLB": ".glb", "FBX": ".fbx", "OBJ": ".obj"}[fmt]
     if not path.lower().endswith(ext):
         path = os.path.splitext(path)[0] + ext
-    tmp = path + ".part" + ext
+    if atomic is None:
+        def atomic(p):
+            return files.atomic_path(p, protect=[bpy.data.filepath] if bpy.data.filepath else [])
+    with atomic(path) as tmp:
+        _export(context, objects, tmp, fmt)
+    return path
+
+
+def _export(context, objects, tmp, fmt):
     view_layer = context.view_layer
     selected = [o for o in context.selected_objects]
     active = view_layer.objects.active
@@ -34,14 +44,10 @@ def export_lod(context, objects, path, fmt):
             res = bpy.ops.wm.obj_export(filepath=tmp, export_selected_objects=True, apply_modifiers=True,
                                         export_materials=False)
         if 'FINISHED' not in res or not os.path.exists(tmp):
-            raise FaceKeepError(f"the {fmt} exporter did not write {path}")
-        os.replace(tmp, path)
+            raise FaceKeepError(f"the {fmt} exporter did not write a file")
     finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
         for o in objects:
             o.select_set(False)
         for o in selected:
             o.select_set(True)
         view_layer.objects.active = active
-    return path

@@ -1,8 +1,9 @@
 """Writing FaceKeep's results into the user's objects: vertex groups, metrics, the modifier."""
 import json
-import os
 
 import numpy as np
+
+from ..core import files
 
 MODIFIER_NAME = "FaceKeep Decimate"
 # Decimate mapping: the modifier reads a derived group, weight = DECIMATE_CAP * importance,
@@ -103,19 +104,16 @@ def add_decimate(obj, group_name, ratio, height):
     return mod
 
 
-def write_weights_file(path, items, importance):
+def write_weights_file(path, items, importance, atomic=files.atomic_path):
     """Simplygon-style weights: per object a header line, then one value per vertex, in
-    vertex order (1 + importance * d / d_max: above 1 preserves more)."""
+    vertex order (1 + importance * d / d_max: above 1 preserves more). `atomic(path)`: the
+    context manager that gives the temporary name to write (core.files)."""
     lines = ["# FaceKeep decimation weights: 1 + A * d / d_max per vertex, in vertex order",
              f"# importance A = {importance}"]
     for name, w in items:
         lines.append(f"object {name} {len(w)}")
         lines.extend(f"{x:.6f}" for x in (1.0 + importance * np.asarray(w, np.float64)))
-    tmp = path + ".part"
-    try:
+    with atomic(path) as tmp:
         with open(tmp, "w") as f:
             f.write("\n".join(lines) + "\n")
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    return path

@@ -5,18 +5,31 @@ Blender processes (--jobs of them) on chunks of the inputs. A worker writes one
 report per input; when a worker dies (Blender itself crashed on a file), the
 coordinator marks the input it was on as an error and hands the rest of its
 chunk to a new worker, so one bad file never stops the others.
+
+Each run has a run id; workers stamp it on their reports and the coordinator
+counts only reports of its own run. The output folder is locked for the run
+(core.files.OutputDir), outputs are written under temporary names and renamed
+when complete, and an output that would replace an input, or a file FaceKeep
+did not write, refuses that input instead. SIGTERM / SIGINT stop the workers,
+remove their temporary files and write a summary marked interrupted.
 Exit status: 0 every input processed (a model without a face counts as
-processed), 1 some input failed, 2 usage error.
+processed), 1 some input failed or the run was stopped or could not start,
+2 usage error.
 """
 import argparse
+import contextlib
+import dataclasses
+import glob
 import hashlib
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
 import time
 
+from . import files
 from .errors import FaceKeepError
 from .settings import PASSES, UP_AXES, Settings
 
@@ -109,7 +122,6 @@ def parser():
     det.add_argument("--export", type=_csv("exports", EXPORTS), default=(), help="comma list of " + ",".join(EXPORTS))
     det.add_argument("--jobs", type=int, default=1, help="Blender processes in parallel")
     det.add_argument("--shard", type=_shard, default=None, metavar="K/N", help="process inputs K, K+N, ... (K from 0)")
-    det.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     add_settings_options(det)
     ev = sub.add_parser("evaluate", help="decimate samples plainly and with FaceKeep, and measure both")
     ev.add_argument("samples", nargs="+", metavar="SAMPLE", help="sample names from blend_samples/manifest.json")
@@ -117,6 +129,8 @@ def parser():
     ev.add_argument("--ratios", type=_ratios, default=(0.5, 0.25, 0.1, 0.05))
     ev.add_argument("--samples-dir", default=None, help="where the built .blend samples are")
     add_settings_options(ev)
+    wk = sub.add_parser("worker")  # internal: the coordinator's worker processes
+    wk.add_argument("job", help="the job file the coordinator wrote")
     return p
 
 
@@ -124,6 +138,8 @@ def parse(argv):
     args = parser().parse_args(argv)
     if args.command is None:
         raise UsageError("facekeep: give a command: detect or evaluate")
+    if args.command == "worker":
+        return args
     args.output_dir = os.path.abspath(args.output_dir)  # Blender's savers refuse relative paths
     if args.command == "detect":
         if args.jobs < 1:
@@ -138,124 +154,307 @@ def parse(argv):
     return args
 
 
-def output_names(inputs):
-    """A file name stem per input; inputs with the same stem get a short hash of their path."""
-    stems = [os.path.splitext(os.path.basename(p))[0] for p in inputs]
-    out = []
-    for path, stem in zip(inputs, stems):
-        if stems.count(stem) > 1:
-            stem += "_" + hashlib.sha1(os.path.abspath(path).encode()).hexdigest()[:8]
-        out.append(stem)
-    return out
+# -- what a run writes, and under which names ---------------------------------------------
 
-
-def write_json_atomic(path, data):
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".tmp_", suffix=".json", dir=d)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=2, sort_keys=True)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+SUMMARY = "summary.json"
+# Memory one worker Blender needs at its peak (the samples measured 0.35-0.6 GB; a 1M-vertex
+# body 2.2 GB): --jobs is capped so that the workers fit in the memory available.
+WORKER_MEMORY = 1 << 30
+STOP_GRACE_SECONDS = 10  # how long stopped workers get before they are killed
 
 
 def report_path(output_dir, name):
     return os.path.join(output_dir, name + ".report.json")
 
 
-def worker_options(args):
-    """The coordinator's options as a worker's command line (without inputs, --jobs, --shard)."""
-    out = ["--output-dir", args.output_dir, "--engine", args.engine, "--passes", ",".join(args.passes),
-           "--sampling", args.sampling, "--n-long", str(args.n_long), "--n-lat", str(args.n_lat),
-           "--hit-threshold", str(args.hit_threshold), "--max-level", str(args.max_level),
-           "--resolution", str(args.resolution), "--up", args.up, "--cascades", ",".join(args.cascades),
-           "--importance", repr(args.importance), "--group-name", args.group_name]
-    if args.cascade_dir:
-        out += ["--cascade-dir", args.cascade_dir]
-    if args.no_refine:
-        out.append("--no-refine")
-    if args.objects:
-        out += ["--objects", ",".join(args.objects)]
-    if args.decimate is not None:
-        out += ["--decimate", repr(args.decimate)]
-    if args.export:
-        out += ["--export", ",".join(args.export)]
+def output_paths(output_dir, name, exports):
+    """Every file the run writes for one input, the report last."""
+    ext = {"weights": ".weights", "glb": ".glb", "fbx": ".fbx", "obj": ".obj"}
+    return ([os.path.join(output_dir, name + ".blend")] + [os.path.join(output_dir, name + ext[e]) for e in exports]
+            + [report_path(output_dir, name)])
+
+
+def read_report(path, run_id=None):
+    """A FaceKeep report as a dict (only one of run `run_id` when given), else None."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            rep = json.load(f)
+    except (OSError, ValueError):
+        return None
+    if not isinstance(rep, dict) or not isinstance(rep.get("name"), str) or "status" not in rep:
+        return None
+    if run_id is not None and rep.get("run_id") != run_id:
+        return None
+    return rep
+
+
+def previous_names(output_dir):
+    """{input path: name} of the reports already in output_dir (earlier runs)."""
+    out = {}
+    for rp in glob.glob(os.path.join(glob.escape(output_dir), "*.report.json")):
+        rep = read_report(rp)
+        if rep and isinstance(rep.get("input"), str) and rp == report_path(output_dir, rep["name"]):
+            out[rep["input"]] = rep["name"]
     return out
 
 
-def _worker_cmd(blender, cli, args, inputs):
-    return [blender, "--background", "--factory-startup", "--python", cli, "--", "detect", *inputs,
-            *worker_options(args), "--worker"]
+def output_names(inputs, previous=None):
+    """A file name stem per input. An input keeps the name an earlier run into the same folder
+    gave it (`previous`, {input: name}); otherwise its file name's stem, plus a short hash of its
+    path when another input of the run, or an earlier one, has that stem."""
+    previous = previous or {}
+    taken = {}
+    for inp, name in previous.items():
+        taken.setdefault(name, inp)
+    stems = [os.path.splitext(os.path.basename(p))[0] for p in inputs]
+    out = []
+    for path, stem in zip(inputs, stems):
+        path = os.path.abspath(path)
+        if path in previous:
+            out.append(previous[path])
+        elif stems.count(stem) > 1 or taken.get(stem, path) != path:
+            out.append(stem + "_" + hashlib.sha1(path.encode()).hexdigest()[:8])
+        else:
+            out.append(stem)
+    return out
+
+
+@dataclasses.dataclass
+class Item:
+    input: str
+    name: str
+    outputs: list          # absolute paths, the report last
+    conflict: str = None   # why this input is refused before it runs
+
+    @property
+    def report(self):
+        return self.outputs[-1]
+
+
+def plan(inputs, all_inputs, out, exports):
+    """Items for `inputs` (names over `all_inputs`, so shards agree) with their outputs checked:
+    an output that is an input, or a file FaceKeep did not write, refuses that input."""
+    names = dict(zip(all_inputs, output_names(all_inputs, previous_names(out.path))))
+    written = out.written()
+    items, claimed = [], {}
+    for path in inputs:
+        item = Item(path, names[path], output_paths(out.path, names[path], exports))
+        for target in item.outputs:
+            why = out.conflict(target, written)
+            if why is None and target in claimed:
+                why = f"its output {target} is also {claimed[target]}'s"
+            if why:
+                item.conflict = why
+                break
+        for target in item.outputs:
+            claimed.setdefault(target, path)
+        items.append(item)
+    return items
+
+
+def worker_slots(requested, n_inputs, cpus=None, mem_available=None):
+    """--jobs, capped by the inputs, the cores and the memory available (None: unknown)."""
+    cpus = cpus or os.cpu_count() or 1
+    if mem_available is None:
+        mem_available = _mem_available()
+    by_memory = max(1, mem_available // WORKER_MEMORY) if mem_available else requested
+    return max(1, min(requested, n_inputs, cpus, by_memory))
+
+
+def _mem_available():
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def _exit_reason(code):
+    if code is not None and code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit status {code}"
+
+
+# -- the coordinator -------------------------------------------------------------------------
+
+class _Workers:
+    """The worker Blender processes of one run, each in a process group of its own."""
+
+    def __init__(self, blender, cli, job_dir, job):
+        self.blender, self.cli, self.job_dir, self.job = blender, cli, job_dir, job
+        self.running = []  # (process, items)
+        self.count = 0
+
+    def start(self, items):
+        self.count += 1
+        path = os.path.join(self.job_dir, f"worker{self.count}.json")
+        with open(path, "w") as f:
+            json.dump(dict(self.job, items=[{"input": i.input, "name": i.name} for i in items]), f)
+        cmd = [self.blender, "--background", "--factory-startup", "--disable-autoexec", "--python", self.cli,
+               "--", "worker", path]
+        proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=None,
+                                start_new_session=True)
+        self.running.append((proc, items))
+
+    def finished(self):
+        done = [(p, items) for p, items in self.running if p.poll() is not None]
+        for entry in done:
+            self.running.remove(entry)
+        return done
+
+    def stop(self):
+        """TERM every worker's group, KILL what is left after STOP_GRACE_SECONDS."""
+        for proc, _ in self.running:
+            with contextlib.suppress(ProcessLookupError, PermissionError):
+                os.killpg(proc.pid, signal.SIGTERM)
+        deadline = time.time() + STOP_GRACE_SECONDS
+        for proc, _ in self.running:
+            try:
+                proc.wait(max(0.1, deadline - time.time()))
+            except subprocess.TimeoutExpired:
+                with contextlib.suppress(ProcessLookupError, PermissionError):
+                    os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+        stopped = self.running
+        self.running = []
+        return stopped
+
+
+@contextlib.contextmanager
+def _stop_signals(flag):
+    """SIGTERM / SIGINT set flag['signal'] instead of ending the coordinator at once."""
+    def handler(signum, _frame):
+        flag["signal"] = signum
+    old = {}
+    try:
+        for s in (signal.SIGTERM, signal.SIGINT):
+            old[s] = signal.signal(s, handler)
+    except ValueError:  # not the main thread: no handlers
+        pass
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            if h is not None:  # None: a handler installed from C (Blender's), which Python cannot restore
+                signal.signal(s, h)
 
 
 def coordinate(args, blender, cli, log=None):
-    """Run the inputs (after --shard) in up to --jobs worker processes; write summary.json;
-    return the exit status."""
+    """Run the inputs (after --shard) in worker Blender processes; write summary.json; return the
+    exit status. Raises FaceKeepError when the run cannot start (the folder is busy or unusable)."""
     log = log or (lambda m: print(m, file=sys.stderr, flush=True))
     t0 = time.time()
+    run_id = files.new_token()
     inputs = list(args.inputs)
     if args.shard:
         k, n = args.shard
         inputs = inputs[k::n]
-    os.makedirs(args.output_dir, exist_ok=True)
-    names = dict(zip(list(args.inputs), output_names(list(args.inputs))))  # stable across shards
-    pending = list(inputs)
-    jobs = max(1, min(args.jobs, len(pending)))
-    chunk = max(1, -(-len(pending) // jobs))
-    running = []  # (process, chunk)
-    crashed = {}
+    try:
+        os.makedirs(args.output_dir, exist_ok=True)
+    except OSError as exc:
+        raise FaceKeepError(f"cannot create output folder {args.output_dir}: {exc.strerror}") from None
+    out = files.OutputDir(args.output_dir, run_id, protect=args.inputs)
+    summary_path = os.path.join(out.path, SUMMARY)
+    why = out.conflict(summary_path)
+    if why:
+        raise FaceKeepError(f"cannot write the summary: {why.replace('its output ', '')}")
+    out.lock()
+    try:
+        stale = out.remove_temps(any_run=True)  # left by a run that was killed
+        if stale:
+            log(f"[facekeep] removed {len(stale)} temporary file(s) of an earlier run that was stopped")
+        return _run(args, blender, cli, log, t0, out, inputs, summary_path)
+    finally:
+        out.unlock()
 
-    def start(batch):
-        cmd = _worker_cmd(blender, cli, args, batch)
-        env = dict(os.environ, FACEKEEP_BATCH_TOTAL=str(len(inputs)),
-                   FACEKEEP_BATCH_NAMES=json.dumps({p: names[p] for p in batch}))
-        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=None, env=env)
-        running.append((proc, batch))
 
-    while pending or running:
-        while pending and len(running) < jobs:
-            batch, pending[:] = pending[:chunk], pending[chunk:]
-            start(batch)
-        time.sleep(0.2)
-        for proc, batch in list(running):
-            if proc.poll() is None:
-                continue
-            running.remove((proc, batch))
-            missing = [p for p in batch if not os.path.exists(report_path(args.output_dir, names[p]))]
-            if missing:
-                # the worker died on missing[0]: record it, run the rest again
-                bad = missing[0]
-                crashed[bad] = proc.returncode
-                for ext in (".blend", ".weights", ".glb", ".fbx", ".obj"):  # nothing half-made survives
-                    stale = os.path.join(args.output_dir, names[bad] + ext)
-                    if os.path.exists(stale):
-                        os.remove(stale)
-                write_json_atomic(report_path(args.output_dir, names[bad]), {
-                    "input": os.path.abspath(bad), "name": names[bad], "status": "error",
-                    "message": f"Blender exited ({proc.returncode}) while processing this file"})
-                log(f"[facekeep] error {bad}: Blender exited ({proc.returncode})")
-                pending[:0] = missing[1:]
-
+def _run(args, blender, cli, log, t0, out, inputs, summary_path):
+    settings = settings_from(args)
+    items = plan(inputs, list(args.inputs), out, args.export)
+    results = {}  # input -> report of this run
+    for item in items:
+        if item.conflict:
+            rep = {"input": item.input, "name": item.name, "status": "error",
+                   "message": f"refused: {item.conflict}", "run_id": out.run_id}
+            if item.conflict.find(item.report) < 0:  # the report itself may be the conflict
+                out.write_json(item.report, rep)
+            results[item.input] = rep
+            log(f"[facekeep] error   {os.path.basename(item.input)}: {rep['message']}")
+    pending = [i for i in items if not i.conflict]
+    jobs = worker_slots(args.jobs, len(pending)) if pending else 0
+    if pending and jobs < args.jobs:
+        log(f"[facekeep] --jobs {args.jobs} capped to {jobs} (inputs, cores, memory)")
+    chunk = max(1, -(-len(pending) // max(jobs, 1)))
+    flag = {"signal": None}
+    job = {"run_id": out.run_id, "coordinator_pid": os.getpid(), "output_dir": out.path,
+           "protect": list(args.inputs), "settings": settings.to_dict(), "objects": args.objects,
+           "decimate": args.decimate, "export": list(args.export), "total": len(inputs)}
+    with tempfile.TemporaryDirectory(prefix="facekeep-run-") as job_dir, _stop_signals(flag):
+        workers = _Workers(blender, cli, job_dir, job)
+        while (pending or workers.running) and not flag["signal"]:
+            while pending and len(workers.running) < jobs:
+                batch, pending = pending[:chunk], pending[chunk:]
+                workers.start(batch)
+            time.sleep(0.2)
+            for proc, batch in workers.finished():
+                pending[:0] = _collect(out, proc, batch, results, log)
+        if flag["signal"]:
+            name = signal.Signals(flag["signal"]).name
+            log(f"[facekeep] {name}: stopping {len(workers.running)} worker(s)")
+            for proc, batch in workers.stop():
+                _collect(out, proc, batch, results, None)
+            out.remove_temps()
+    interrupted = flag["signal"] is not None
     entries = []
-    for path in inputs:
-        rp = report_path(args.output_dir, names[path])
-        try:
-            with open(rp) as f:
-                rep = json.load(f)
-        except (OSError, ValueError):
-            rep = {"status": "error", "message": "no report was written"}
-        entries.append({"input": os.path.abspath(path), "name": names[path], "status": rep.get("status", "error"),
+    for item in items:
+        rep = results.get(item.input)
+        if rep is None:
+            rep = ({"status": "interrupted", "message": "not processed: the run was stopped"} if interrupted else
+                   {"status": "error", "message": "no report was written by this run"})
+        entries.append({"input": item.input, "name": item.name, "status": rep.get("status", "error"),
                         "message": rep.get("message", ""), "confidence": rep.get("confidence"),
-                        "report": os.path.abspath(rp), "outputs": rep.get("outputs", [])})
-    counts = {s: sum(1 for e in entries if e["status"] == s) for s in ("ok", "no_face", "error")}
-    summary = {"command": "detect", "inputs": len(inputs), "counts": counts, "seconds": round(time.time() - t0, 2),
-               "jobs": jobs, "shard": list(args.shard) if args.shard else None,
-               "settings": settings_from(args).to_dict(), "results": entries}
-    write_json_atomic(os.path.join(args.output_dir, "summary.json"), summary)
-    log(f"[facekeep] {counts['ok']} ok, {counts['no_face']} no face, {counts['error']} failed "
-        f"of {len(inputs)} in {summary['seconds']} s; summary: {os.path.join(args.output_dir, 'summary.json')}")
-    return 1 if counts["error"] else 0
+                        "report": item.report if os.path.exists(item.report) else None,
+                        "outputs": rep.get("outputs", [])})
+    counts = {s: sum(1 for e in entries if e["status"] == s) for s in ("ok", "no_face", "error", "interrupted")}
+    summary = {"command": "detect", "run_id": out.run_id, "inputs": len(inputs), "counts": counts,
+               "seconds": round(time.time() - t0, 2), "jobs": jobs, "interrupted": interrupted,
+               "signal": signal.Signals(flag["signal"]).name if interrupted else None,
+               "shard": list(args.shard) if args.shard else None, "settings": settings.to_dict(),
+               "results": entries}
+    out.write_json(summary_path, summary)
+    log(f"[facekeep] {counts['ok']} ok, {counts['no_face']} no face, {counts['error']} failed"
+        + (f", {counts['interrupted']} not processed (stopped)" if interrupted else "")
+        + f" of {len(inputs)} in {summary['seconds']} s; summary: {summary_path}")
+    return 1 if counts["error"] or interrupted else 0
+
+
+def _collect(out, proc, batch, results, log):
+    """Read the reports of a worker that ended; returns the items to run again (after the one
+    it died on, which gets an error report). log None: the worker was stopped, not crashed."""
+    missing = []
+    for item in batch:
+        rep = read_report(item.report, out.run_id)
+        if rep is None:
+            missing.append(item)
+        else:
+            results[item.input] = rep
+    if not missing or log is None:
+        return []
+    bad = missing[0]
+    reason = _exit_reason(proc.returncode)
+    out.remove_temps()
+    for target in bad.outputs[:-1]:  # what it wrote of this input before it died
+        if os.path.exists(target) and out.conflict(target) is None:
+            os.remove(target)
+    rep = {"input": bad.input, "name": bad.name, "status": "error", "run_id": out.run_id,
+           "message": f"Blender ended ({reason}) while processing this file"}
+    out.write_json(bad.report, rep)
+    results[bad.input] = rep
+    log(f"[facekeep] error   {os.path.basename(bad.input)}: {rep['message']}")
+    return missing[1:]

@@ -198,7 +198,9 @@ class OBJECT_OT_facekeep_export_weights(_CharacterOperator, bpy.types.Operator, 
         from ..blender import write
         props = context.scene.facekeep
         items = [(o.name, write.group_weights(o, props.group_name)) for o in objects]
-        write.write_weights_file(self.filepath, items, props.importance)
+        from ..core import files
+        write.write_weights_file(self.filepath, items, props.importance,
+                                 atomic=lambda p: files.atomic_path(p, protect=[bpy.data.filepath]))
         self.report({'INFO'}, f"FaceKeep: wrote {os.path.basename(self.filepath)}")
         return {'FINISHED'}
 

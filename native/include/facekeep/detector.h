@@ -35,12 +35,12 @@ enum class Confidence {
 };
 
 struct DetectorOptions {
-    double scale_factor = 1.1;   // > 1: step between detection scales
-    int min_neighbors = 3;       // >= 0: raw detections needed to keep a box
-    int min_size = 0;            // pixels of the input image; 0 = the cascade's window
-    int max_size = 0;            // pixels of the input image; 0 = no limit
+    double scale_factor = 1.1;   // 1.01..10: step between detection scales
+    int min_neighbors = 3;       // 0..1000: raw detections needed to keep a box
+    int min_size = 0;            // 0..65536 pixels of the input image; 0 = the cascade's window
+    int max_size = 0;            // 0..65536 pixels of the input image; 0 = no limit
     bool equalize = true;        // histogram equalisation of the gray image
-    int max_side = 0;            // down-sample so the longer side is at most this; 0 = never
+    int max_side = 0;            // 0..65536: down-sample so the longer side is at most this; 0 = never
     bool crop = true;            // search only the part that differs from a flat background
     Confidence confidence = Confidence::Neighbors;
 };
@@ -55,7 +55,9 @@ struct Box {
 class FaceDetector {
 public:
     // cascade_files: paths of OpenCV cascade XML files (at least one). A file
-    // that is missing or does not load throws std::invalid_argument naming it.
+    // that is missing, does not load, or holds anything OpenCV would evaluate out of
+    // bounds (rectangles outside the window, node or feature indices out of range,
+    // mismatched counts) throws std::invalid_argument naming it and the problem.
     // options: checked, std::invalid_argument on a value out of range.
     FaceDetector(const std::vector<std::string>& cascade_files, const DetectorOptions& options = {});
     ~FaceDetector();
@@ -71,6 +73,7 @@ public:
     const DetectorOptions& options() const { return options_; }
 
 private:
+    std::vector<Box> detect_unchecked(const ImageView& image, const std::vector<float>& rotations) const;
     struct Impl;
     std::unique_ptr<Impl> impl_;
     std::vector<std::string> files_;

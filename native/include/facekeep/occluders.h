@@ -31,7 +31,8 @@ public:
 
     // Is anything hit along origin + t * direction for t in (t_near, t_far)?
     // direction need not be normalised (t is then in units of |direction|).
-    // Thread-safe.
+    // A ray Embree cannot represent (a non-finite value, or an origin or direction
+    // component above 1.8e18) is not traced and reports false. Thread-safe.
     bool occluded(const float origin[3], const float direction[3], float t_near, float t_far) const;
 
     // Batch form: for each of n rays (origins, directions: n by 3), out[i] = 1 if blocked
