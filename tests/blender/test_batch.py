@@ -71,7 +71,7 @@ fkt.check(by_name["victim1.blend"]["status"] == "ok" and by_name["sphere.obj"]["
 fkt.check("could not be read" in by_name["corrupt.blend"]["message"],
           f"the error says what happened ({by_name['corrupt.blend']['message']})")
 files = set(os.listdir(out))
-fkt.check(not [f for f in files if ".part" in f or f.startswith(".tmp")], f"no partial files ({sorted(files)})")
+fkt.check(not [f for f in files if ".fk-part-" in f or ".part" in f], f"no partial files ({sorted(files)})")
 fkt.check(not [f for f in files if f.startswith("corrupt.") and not f.endswith(".report.json")],
           "no outputs for the failed input")
 for stem in ("victim1", "sphere", "monkey"):

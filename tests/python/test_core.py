@@ -54,10 +54,17 @@ class OracleDetector:
         return {"boxes": b, "cascade": np.zeros(len(b), np.int32), "angle": np.zeros(len(b), np.float32)}
 
 
-def run(settings, detector_kwargs=None):
+def run(settings, detector_kwargs=None, transform=None, stray=None):
+    """transform(positions) -> positions: the same character moved or scaled; stray: one more
+    unconnected vertex at that point."""
     pos, tris, is_head, is_face = character()
+    if transform:
+        pos = transform(pos.astype(np.float64)).astype(np.float32)
+    if stray is not None:
+        pos = np.vstack([pos, np.asarray(stray, np.float32)[None]])
+        is_head, is_face = np.append(is_head, False), np.append(is_face, False)
     det = Detection(settings, pos, tris)
-    renderer = FakeRenderer(pos)
+    renderer = FakeRenderer(det.frame_points)  # as the Blender job frames
     oracle = OracleDetector(pos, is_face, **(detector_kwargs or {}))
     real_render = renderer.render
 
@@ -198,3 +205,36 @@ def test_read_bmp_rejects_other_files(tmp_path):
     p.write_bytes(b"not a bitmap at all, not even close......................")
     with pytest.raises(FaceKeepError, match="not a BMP"):
         read_bmp(p)
+
+
+FAST = dict(passes=("shading",), refine=False)
+
+
+@pytest.mark.parametrize("transform", [lambda p: p + np.array([1000.0, -1000.0, 1000.0]),  # 1 km away
+                                       lambda p: p * 1000.0,                              # millimetres
+                                       lambda p: p * 1e6 + 5e6],                          # micrometres, off centre
+                         ids=["1km", "mm", "um"])
+def test_units_and_distance_from_the_origin_change_nothing(fk, transform):
+    # the old singularity test of the view inverse grew with the camera's translation: 1 km
+    # from the origin was "view is singular". Equality is not expected here: rings of this
+    # symmetric synthetic head lie on box circles and grazing rays, and float rounding moves
+    # them in or out (tests/blender/test_units.py compares the real sample).
+    base_det = run(Settings(**FAST))
+    base, is_face = base_det[0].result, base_det[4]
+    moved = run(Settings(**FAST), transform=transform)[0].result
+    assert moved.status == base.status == "ok"
+    assert moved.metrics["boxes"] == base.metrics["boxes"]
+
+    def on_face(w):
+        return float(w[is_face].sum() / w.sum())
+    assert on_face(moved.weights) > 0.5 and on_face(base.weights) > 0.5
+    assert (moved.weights[is_face] >= 0.5).mean() > 0.5 * (base.weights[is_face] >= 0.5).mean()
+
+
+def test_a_stray_vertex_far_away_gives_a_warning_not_a_failure(fk):
+    base = run(Settings(**FAST))[0].result
+    det = run(Settings(**FAST), stray=(1e20, 0.0, 0.0))[0]
+    r = det.result
+    assert r.status == "ok" and r.metrics["outlier_vertices"] == 1
+    assert "far outside the model" in r.message and r.metrics["warnings"]
+    assert np.array_equal(r.region[:-1], base.region) and r.weights[-1] == 0

@@ -24,7 +24,7 @@ class DetectJob:
                 shown.append(o)
         occ_pos, occ_tris = scene_io.read_occluders(context, shown)
         self.detection = Detection(settings, positions, triangles, occ_pos, occ_tris)
-        self.renderer = BlenderRenderer(shown, positions, settings, temp_dir)
+        self.renderer = BlenderRenderer(shown, self.detection.frame_points, settings, temp_dir)
         self.read_seconds = time.perf_counter() - self.t0
         self.steps = None
         self.result = None

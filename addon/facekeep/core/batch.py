@@ -157,8 +157,9 @@ def parse(argv):
 # -- what a run writes, and under which names ---------------------------------------------
 
 SUMMARY = "summary.json"
-# Memory one worker Blender needs at its peak (the samples measured 0.35-0.6 GB; a 1M-vertex
-# body 2.2 GB): --jobs is capped so that the workers fit in the memory available.
+# Memory one worker Blender needs at its peak: 0.50 GB maximum RSS on the victim and the
+# MakeHuman body (GNU time -v, default settings), 2.2 GB on a 1M-vertex body; --jobs is capped
+# so that workers of twice the samples' peak fit in the memory available.
 WORKER_MEMORY = 1 << 30
 STOP_GRACE_SECONDS = 10  # how long stopped workers get before they are killed
 

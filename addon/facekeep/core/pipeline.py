@@ -68,6 +68,27 @@ def rotate(v, axis, degrees):
     return v * math.cos(a) + np.cross(axis, v) * math.sin(a) + axis * (axis @ v) * (1 - math.cos(a))
 
 
+# A vertex is an outlier when it lies further outside the box of the 1st..99th percentiles
+# than that box's own size: a stray vertex at 1e20 (a broken export) would otherwise set the
+# framing, the weld tolerance and the model height. Real characters have no such vertex: the
+# percentile box of a T-pose already spans its arms, and nothing of a body lies a whole
+# body-size beyond it.
+OUTLIER_PERCENTILE = 1.0
+# Occluders (other scene objects) may be larger than the character (a floor), but none that
+# lies a hundred character sizes away can hide any of it: their coordinates are clamped there.
+OCCLUDER_REACH = 100.0
+
+
+def robust_box(positions):
+    """(lo, hi, outlier mask) of (V, 3) points; lo..hi holds every point that is not an outlier."""
+    p = np.asarray(positions, np.float64)
+    lo, hi = np.percentile(p, [OUTLIER_PERCENTILE, 100 - OUTLIER_PERCENTILE], axis=0)
+    size = float(np.max(hi - lo))
+    far = ((p < lo - size) | (p > hi + size)).any(axis=1)
+    inner = p[~far]
+    return inner.min(0), inner.max(0), far
+
+
 def smoothstep(x):
     t = np.clip(np.asarray(x, np.float32), 0.0, 1.0)
     return (t * t * (3.0 - 2.0 * t)).astype(np.float32)
@@ -115,12 +136,27 @@ class Detection:
             raise FaceKeepError("the character has no vertices")
         if len(triangles) == 0:
             raise FaceKeepError("the character has no faces: nothing can be rendered or detected")
+        if not np.isfinite(positions).all():
+            raise FaceKeepError("the character has vertices with non-finite (NaN or infinite) coordinates")
+        # stray vertices far from the model: frame, weld and measure on the rest
+        lo, hi, far = robust_box(positions)
+        self.outliers = far
+        self.frame_points = positions[~far]
+        self.warnings = []
+        if far.any():
+            worst = positions[far][np.argmax(np.abs(positions[far]).max(axis=1))]
+            self.warnings.append(f"{int(far.sum())} vertices lie far outside the model (one at "
+                                 f"({worst[0]:.3g}, {worst[1]:.3g}, {worst[2]:.3g})); they were ignored "
+                                 "for framing and weighting")
+            positions = np.clip(positions, lo, hi).astype(np.float32)
         try:
             self.mesh = self.fk.Mesh(positions, triangles)
             if occ_positions is None:
                 self.occluders = self.fk.Occluders(self.mesh)
             else:
-                self.occluders = self.fk.Occluders(np.ascontiguousarray(occ_positions, np.float32),
+                reach = OCCLUDER_REACH * float(np.max(hi - lo) + 1e-30)
+                occ = np.clip(np.asarray(occ_positions, np.float64), lo - reach, hi + reach)
+                self.occluders = self.fk.Occluders(np.ascontiguousarray(occ, np.float32),
                                                    np.ascontiguousarray(occ_triangles))
             self.detector = self.fk.FaceDetector(self.cascade_paths)
         except ValueError as exc:
@@ -247,6 +283,8 @@ class Detection:
             "face_vertices": int(region.sum()),
             "important_vertices": int((weights >= 0.5).sum()),
             "vertices": int(len(weights)),
+            "outlier_vertices": int(self.outliers.sum()),
+            "warnings": list(self.warnings),
         }
         status = "ok"
         message = (f"face found: {metrics['face_vertices']} vertices, confidence {confidence:.2f}, "
@@ -259,6 +297,8 @@ class Detection:
                        f"({len(self.boxes)} boxes, {agree_dirs} agreeing directions)")
         if status == "no_face":
             weights = np.zeros_like(weights)
+        if self.warnings:
+            message += "; warning: " + "; ".join(self.warnings)
         self.timings["postprocess"] += time.perf_counter() - t
         return Result(status, weights, self.scores.copy(), region, metrics,
                       {k: round(v, 4) for k, v in self.timings.items()}, message)
@@ -295,8 +335,8 @@ class Detection:
             # little agreement: the face may be too small in full-body frames (Sydney: 20-50 px
             # at 512²); frame the top of the model, where a head is, from around it
             up = np.asarray(s.up, np.float64)
-            h = self.positions @ up
-            top = self.positions[h >= h.min() + (1.0 - s.head_fraction) * (h.max() - h.min())]
+            h = self.frame_points @ up
+            top = self.frame_points[h >= h.min() + (1.0 - s.head_fraction) * (h.max() - h.min())]
             dirs = self.fk.latlong_directions(8, 1, up=s.up)
             progress[1] = progress[0] + len(dirs) * per_view + refine_renders
             yield from self._views(renderer, dirs, "sampling", top, "head view", progress)
