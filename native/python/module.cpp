@@ -103,7 +103,7 @@ template <typename T>
 const T& live(py::handle obj, const char* name) {
     const char* type = std::is_same_v<T, Mesh> ? "Mesh" : std::is_same_v<T, Occluders> ? "Occluders" : "FaceDetector";
     const std::string what = std::string(name) == type ? std::string("this ") + type
-                                                         : std::string(name) + " (a " + type + ")";
+                                                         : std::string(name) + (type[0] == 'O' ? " (an " : " (a ") + type + ")";
     if (!py::isinstance<T>(obj)) throw py::type_error(std::string(name) + " must be a facekeep " + type);
     auto* inst = reinterpret_cast<py::detail::instance*>(obj.ptr());
     auto vh = inst->get_value_and_holder(py::detail::get_type_info(typeid(T)));

@@ -218,7 +218,7 @@ FaceDetector::FaceDetector(const std::vector<std::string>& cascade_files, const 
         try {
             loaded = c.load(file);
         } catch (const cv::Exception& e) {
-            fail("cascade file '", file, "' is not an OpenCV cascade: ", e.what());
+            fail("cascade file '", file, "' is not an OpenCV cascade: ", e.err);
         }
         if (!loaded || c.empty()) fail("cascade file '", file, "' is not an OpenCV cascade (it did not load)");
         impl_->cascades.push_back(std::move(c));

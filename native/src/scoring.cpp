@@ -54,6 +54,8 @@ std::size_t score_view(const Mesh& mesh, const Occluders& occluders, const float
     if (rect_columns != 4 && rect_columns != 5) fail("rects must have 4 or 5 columns, got ", rect_columns);
     detail::require_finite("rects", rects, rect_count * rect_columns, rect_columns);
     if (std::isnan(depth_tolerance)) fail("depth_tolerance is NaN");
+    // the scores are accumulated in place: a NaN (or inf) there would spread through every stage after
+    detail::require_finite("scores", scores, mesh.vertex_count(), 1);
     double view_inv[16], proj_inv[16];
     if (!invert4(view, view_inv)) fail("view is singular: it must be an invertible world -> camera matrix");
     if (!invert4(projection, proj_inv)) fail("projection is singular");

@@ -121,3 +121,57 @@ TEST(FaceDetector, BadCascadesAndImagesThrow) {
     cv::Mat two(8, 8, CV_8UC2, cv::Scalar(0));
     EXPECT_THROW(det.detect(view_of(two)), std::invalid_argument);
 }
+
+namespace {
+std::string read_all(const std::string& path) {
+    std::ifstream f(path);
+    return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+}
+
+// the stock file with the first occurrence of `from` replaced by `to`, written to a temporary file
+std::string edited(const std::string& source, const std::string& from, const std::string& to, const char* name) {
+    std::string xml = read_all(source);
+    const std::size_t at = xml.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    xml.replace(at, from.size(), to);
+    const std::string path = testing::TempDir() + name;
+    std::ofstream(path) << xml;
+    return path;
+}
+
+void expect_refused(const std::string& path, const std::string& reason) {
+    try {
+        FaceDetector det({path});
+        ADD_FAILURE() << path << " loaded";
+    } catch (const std::invalid_argument& e) {
+        EXPECT_NE(std::string(e.what()).find(reason), std::string::npos) << e.what();
+    }
+    std::remove(path.c_str());
+}
+}  // namespace
+
+// A crafted cascade loads into OpenCV and then crashes detectMultiScale (a rectangle 2^31
+// wide, a node that points past its tree, a fourth Haar rectangle): each is refused with the
+// reason, before OpenCV sees it.
+TEST(FaceDetector, CraftedCascadesAreRefused) {
+    // alt2's first feature rectangle: "2 7 16 4 -1." in a 20 x 20 window
+    expect_refused(edited(kAlt2, "2 7 16 4 -1.", "2 7 2147483647 4 -1.", "wide.xml"), "outside the 20x20 window");
+    expect_refused(edited(kAlt2, "2 7 16 4 -1.", "-3 7 16 4 -1.", "left.xml"), "outside the 20x20 window");
+    expect_refused(edited(kAlt2, "2 9 16 2 2.</_></rects>", "2 9 16 2 2.</_><_>1 1 1 1 1.</_><_>1 1 1 1 1.</_></rects>",
+                          "four.xml"),
+                   "1 to 3 rectangles");
+    // alt2's first tree: "0 1 0 4.33e-03 -1 -2 1 1.31e-02": node 0 (left leaf 0, right node 1,
+    // feature 0), node 1 (leaves 1 and 2, feature 1)
+    expect_refused(edited(kAlt2, "0 1 0 4.3272329494357109e-03", "0 1 999999 4.3272329494357109e-03",
+                          "feature.xml"),
+                   "feature must be a whole number");
+    expect_refused(edited(kAlt2, "-1 -2 1 1.3076160103082657e-02", "-1 -9 1 1.3076160103082657e-02", "leaf.xml"),
+                   "right must be a whole number");
+    expect_refused(edited(kAlt2, "-1 -2 1 1.3076160103082657e-02", "1 -2 1 1.3076160103082657e-02", "loop.xml"),
+                   "points back to node 1");
+    expect_refused(edited(kAlt2, "<width>20</width>", "<width>0</width>", "window.xml"), "width");
+    expect_refused(edited(kLbp, "<maxCatCount>256</maxCatCount>", "<maxCatCount>16</maxCatCount>", "cats.xml"),
+                   "maxCatCount must be 256");
+    // the stock files themselves load
+    EXPECT_NO_THROW(FaceDetector({kAlt2, kLbp}));
+}
