@@ -27,8 +27,15 @@ if(FACEKEEP_BUILD_PYTHON)
   set(PYBIND11_FINDPYTHON ON)
   find_package(Python 3 REQUIRED COMPONENTS Interpreter Development.Module)
   find_package(pybind11 2.6 CONFIG REQUIRED)
-  pybind11_add_module(_native python/module.cpp)
+  file(GLOB FACEKEEP_BINDINGS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/*.cpp)
+  pybind11_add_module(_native ${FACEKEEP_BINDINGS})
   target_link_libraries(_native PRIVATE facekeep_core)
+  # the API level the add-on expects is written once, in addon/facekeep/__init__.py
+  file(STRINGS ${PROJECT_SOURCE_DIR}/addon/facekeep/__init__.py FACEKEEP_API_LINE REGEX "^NATIVE_API = [0-9]+")
+  string(REGEX REPLACE "^NATIVE_API = ([0-9]+).*" "\\1" FACEKEEP_NATIVE_API "${FACEKEEP_API_LINE}")
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/addon/facekeep/__init__.py)
+  target_compile_definitions(_native PRIVATE FACEKEEP_VERSION="${PROJECT_VERSION}"
+                                             FACEKEEP_NATIVE_API=${FACEKEEP_NATIVE_API})
   target_compile_options(_native PRIVATE -Wall -Wextra)
   # the module lands inside the add-on package: `import facekeep._native`
   set(FACEKEEP_ADDON_DIR ${PROJECT_SOURCE_DIR}/addon/facekeep)

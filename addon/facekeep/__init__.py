@@ -16,13 +16,22 @@ bl_info = {
 }
 
 
+# The native module's API level this Python code is written for; CMake reads this line
+# and builds it into _native.api, so a module left in the tree by an older build is refused.
+NATIVE_API = 2
+
+
 def native_status():
     """Return (module or None, message) for the native core, never raising."""
     try:
         from . import _native
     except ImportError as exc:  # missing, or built for another Python
         return None, f"FaceKeep native core not available: {exc}"
-    return _native, "native core loaded"
+    api = getattr(_native, "api", 1)
+    if api != NATIVE_API:
+        return None, (f"FaceKeep native core is stale (API {api}, this add-on needs {NATIVE_API}): "
+                      "rebuild it with scripts/build.sh")
+    return _native, f"native core {getattr(_native, '__version__', '?')} loaded"
 
 
 _modules = ()

@@ -42,16 +42,16 @@ for name, m in (("1 km from the origin", Matrix.Translation((1000.0, -1000.0, 10
     r = detect(m)
     w = r.weights
     jaccard = float(((w >= 0.5) & core).sum() / max(((w >= 0.5) | core).sum(), 1))
-    fkt.check(r.status == "ok" and r.metrics["boxes"] == base.metrics["boxes"],
-              f"{name}: {r.status}, {r.metrics['boxes']} boxes (origin: {base.metrics['boxes']})")
-    fkt.check(jaccard >= 0.9 and abs(r.metrics["confidence"] - base.metrics["confidence"]) < 0.05,
-              f"{name}: the same face (overlap {jaccard:.3f}, confidence {r.metrics['confidence']:.2f} "
-              f"vs {base.metrics['confidence']:.2f})")
+    fkt.check(r.status == "ok" and r.metrics.boxes == base.metrics.boxes,
+              f"{name}: {r.status}, {r.metrics.boxes} boxes (origin: {base.metrics.boxes})")
+    fkt.check(jaccard >= 0.9 and abs(r.metrics.confidence - base.metrics.confidence) < 0.05,
+              f"{name}: the same face (overlap {jaccard:.3f}, confidence {r.metrics.confidence:.2f} "
+              f"vs {base.metrics.confidence:.2f})")
 
 r = detect(stray=(1e20, 0.0, 0.0))
 w = r.weights[:len(base.weights)]
 jaccard = float(((w >= 0.5) & core).sum() / max(((w >= 0.5) | core).sum(), 1))
-fkt.check(r.status == "ok" and r.metrics["outlier_vertices"] == 1 and "far outside" in r.message,
+fkt.check(r.status == "ok" and r.metrics.outlier_vertices == 1 and "far outside" in r.message,
           f"a stray vertex at 1e20: found with a warning ({r.message[:160]})")
 fkt.check(jaccard >= 0.9, f"a stray vertex at 1e20: the same face (overlap {jaccard:.3f})")
 fkt.done()

@@ -1,6 +1,7 @@
 """facekeep.core without Blender: settings, the detection loop with a fake renderer and
 an oracle detector, the weight shaping, batch arguments and the report's measures."""
 import json
+import types
 
 import numpy as np
 import pytest
@@ -33,13 +34,19 @@ class FakeRenderer:
         return RenderedView(np.zeros((self.size, self.size, 3), np.uint8), view, ortho(half, 0.01, 10 * self.radius))
 
 
+def found(boxes):
+    """What the native FaceDetector.detect returns, for these boxes (all from cascade 0)."""
+    b = np.array(boxes, np.float32).reshape(-1, 5)
+    return types.SimpleNamespace(boxes=b, cascade=np.zeros(len(b), np.int32), angle=np.zeros(len(b), np.float32))
+
+
 class OracleDetector:
     """Boxes the projected face when it looks at the camera; optionally one false box."""
 
     def __init__(self, positions, is_face, false_box=False):
         self.positions, self.is_face, self.false_box, self.renderer = positions, is_face, false_box, None
 
-    def detect_details(self, image):
+    def detect(self, image):
         rv = self.renderer.last
         h, w = image.shape[:2]
         boxes = []
@@ -50,8 +57,7 @@ class OracleDetector:
             boxes.append((x0, y0, x1 - x0, y1 - y0, 5))
         if self.false_box:
             boxes.append((w * 0.45, h * 0.8, 10, 10, 3))
-        b = np.array(boxes, np.float32).reshape(-1, 5)
-        return {"boxes": b, "cascade": np.zeros(len(b), np.int32), "angle": np.zeros(len(b), np.float32)}
+        return found(boxes)
 
 
 def run(settings, detector_kwargs=None, transform=None, stray=None):
@@ -63,9 +69,9 @@ def run(settings, detector_kwargs=None, transform=None, stray=None):
     if stray is not None:
         pos = np.vstack([pos, np.asarray(stray, np.float32)[None]])
         is_head, is_face = np.append(is_head, False), np.append(is_face, False)
-    det = Detection(settings, pos, tris)
-    renderer = FakeRenderer(det.frame_points)  # as the Blender job frames
     oracle = OracleDetector(pos, is_face, **(detector_kwargs or {}))
+    det = Detection(settings, pos, tris, detector=oracle)
+    renderer = FakeRenderer(det.frame_points)  # as the Blender job frames
     real_render = renderer.render
 
     def render(*a, **k):
@@ -73,7 +79,6 @@ def run(settings, detector_kwargs=None, transform=None, stray=None):
         return renderer.last
     renderer.render = render
     oracle.renderer = renderer
-    det.detector = oracle
     progress = list(det.run(renderer))
     return det, renderer, progress, is_head, is_face
 
@@ -83,41 +88,38 @@ def test_dynamic_sampling_stops_after_enough_hit_directions(fk):
     r = det.result
     assert r.status == "ok"
     # level 0 (4 views) has one frontal hit; level 1 adds the frontal ones; level 2 is never reached
-    assert r.metrics["sampling_views"] == 16
-    assert r.metrics["hit_views"] >= 3
+    assert r.metrics.sampling_views == 16
+    assert r.metrics.hit_views >= 3
     assert progress[-1].done == progress[-1].total
     assert r.weights[is_face].mean() > 0.5 and r.weights[~is_head].max() == 0
-    assert r.metrics["confidence"] == 1.0
+    assert r.metrics.confidence == 1.0
 
 
 def test_refinement_renders_close_ups_of_the_face(fk):
     det, renderer, _, _, is_face = run(Settings(passes=("shading", "realistic"), refine=True, refine_views=3))
     close_ups = [c for c in renderer.calls if c[2]]
     assert len(close_ups) == 3 * 2  # three directions, two passes
-    assert det.result.metrics["refine_views"] == 3
+    assert det.result.metrics.refine_views == 3
 
 
 def test_false_boxes_lower_the_confidence(fk):
     det, *_ = run(Settings(passes=("shading",), refine=False), dict(false_box=True))
     m = det.result.metrics
-    assert m["boxes_on_face"] < m["boxes"]
-    assert 0 < m["confidence"] < 1
+    assert m.boxes_on_face < m.boxes
+    assert 0 < m.confidence < 1
 
 
 def test_no_boxes_is_no_face(fk):
     pos, tris, *_ = character()
-    det = Detection(Settings(passes=("shading",), refine=False, max_level=1), pos, tris)
-
     class Blind:
-        def detect_details(self, image):
-            return {"boxes": np.zeros((0, 5), np.float32), "cascade": np.zeros(0, np.int32),
-                    "angle": np.zeros(0, np.float32)}
-    det.detector = Blind()
+        def detect(self, image):
+            return found([])
+    det = Detection(Settings(passes=("shading",), refine=False, max_level=1), pos, tris, detector=Blind())
     renderer = FakeRenderer(pos)
     list(det.run(renderer))
     assert det.result.status == "no_face" and not det.result.weights.any()
     # all levels up to max_level (16 views), then 8 views framing the top of the model
-    assert det.result.metrics["sampling_views"] == 24
+    assert det.result.metrics.sampling_views == 24
     assert sum(1 for c in renderer.calls if c[2]) == 8
 
 
@@ -223,7 +225,7 @@ def test_units_and_distance_from_the_origin_change_nothing(fk, transform):
     base, is_face = base_det[0].result, base_det[4]
     moved = run(Settings(**FAST), transform=transform)[0].result
     assert moved.status == base.status == "ok"
-    assert moved.metrics["boxes"] == base.metrics["boxes"]
+    assert moved.metrics.boxes == base.metrics.boxes
 
     def on_face(w):
         return float(w[is_face].sum() / w.sum())
@@ -235,6 +237,22 @@ def test_a_stray_vertex_far_away_gives_a_warning_not_a_failure(fk):
     base = run(Settings(**FAST))[0].result
     det = run(Settings(**FAST), stray=(1e20, 0.0, 0.0))[0]
     r = det.result
-    assert r.status == "ok" and r.metrics["outlier_vertices"] == 1
-    assert "far outside the model" in r.message and r.metrics["warnings"]
+    assert r.status == "ok" and r.metrics.outlier_vertices == 1
+    assert "far outside the model" in r.message and r.metrics.warnings
     assert np.array_equal(r.region[:-1], base.region) and r.weights[-1] == 0
+
+
+def test_every_setting_has_one_option_and_defaults_agree():
+    from facekeep.core import settings as st
+    args = batch.parse(["detect", "a.blend", "--output-dir", "o"])
+    assert batch.settings_from(args) == Settings()
+    for f in st.fields():
+        assert hasattr(args, f.name) == (f.metadata["cli"] is not False), f.name
+    # a non-default value of every kind reaches Settings through its option
+    args = batch.parse(["detect", "a.blend", "--output-dir", "o", "--up", "y", "--saturation", "0.5",
+                        "--no-head-closeups", "--passes", "shading,occlusion", "--close-iterations", "2"])
+    s = batch.settings_from(args)
+    assert (s.up_axis, s.saturation, s.head_closeups, s.passes, s.close_iterations) == \
+        ("Y", 0.5, False, ("shading", "occlusion"), 2)
+    with pytest.raises(batch.UsageError, match=r"saturation must be in \(0.0, 1.0\]"):
+        batch.parse(["detect", "a.blend", "--output-dir", "o", "--saturation", "0"])

@@ -14,13 +14,13 @@ def on_face(boxes, centre=FACE_CENTRE):
 
 def test_real_render_face_is_found(fk, face_image):
     det = fk.FaceDetector([ALT2, LBP])
-    boxes = det.detect(face_image)
-    assert boxes.dtype == np.float32 and boxes.shape[1] == 5
+    found = det.detect(face_image)
+    boxes = found.boxes
+    assert len(found) == len(boxes) and boxes.dtype == np.float32 and boxes.shape[1] == 5
     assert len(boxes) >= 2
     assert on_face(boxes).all(), boxes
     assert (boxes[:, 4] >= 3).all()  # neighbour counts >= min_neighbors
-    details = det.detect_details(face_image)
-    assert set(details["cascade"].tolist()) == {0, 1}
+    assert set(found.cascade.tolist()) == {0, 1} and found.cascade.dtype == np.int32
     assert det.cascade_files == [ALT2, LBP]
 
 
@@ -33,7 +33,7 @@ def test_real_render_face_is_found(fk, face_image):
 ])
 def test_image_layouts(fk, face_image, convert):
     det = fk.FaceDetector([ALT2])
-    boxes = det.detect(convert(face_image))
+    boxes = det.detect(convert(face_image)).boxes
     assert len(boxes) >= 1
     # the face is near the image's vertical midline, so a mirrored image has it there too
     mirrored_centre = np.array([512 - FACE_CENTRE[0], FACE_CENTRE[1]])
@@ -41,7 +41,7 @@ def test_image_layouts(fk, face_image, convert):
 
 
 def test_downsampled_detection_scales_boxes_back(fk, face_image):
-    boxes = fk.FaceDetector([ALT2], max_side=256).detect(face_image)
+    boxes = fk.FaceDetector([ALT2], max_side=256).detect(face_image).boxes
     assert len(boxes) >= 1 and on_face(boxes).all(), boxes
 
 
@@ -49,15 +49,15 @@ def test_upside_down_image_finds_nothing_until_rotated(fk, face_image):
     flipped = np.ascontiguousarray(face_image[::-1])  # Blender's bottom-row-first order
     det = fk.FaceDetector([ALT2, LBP])
     assert len(det.detect(flipped)) == 0
-    found = det.detect_details(flipped, rotations=[180])
-    assert len(found["boxes"]) > 0 and (found["angle"] == 180).all()
+    found = det.detect(flipped, rotations=[180])
+    assert len(found.boxes) > 0 and (found.angle == 180).all()
     # the face of the flipped image is at y = 512 - 290
-    assert on_face(found["boxes"], np.array([FACE_CENTRE[0], 512 - FACE_CENTRE[1]])).all()
+    assert on_face(found.boxes, np.array([FACE_CENTRE[0], 512 - FACE_CENTRE[1]])).all()
 
 
 def test_blank_image_has_no_face(fk):
     det = fk.FaceDetector([ALT2, LBP])
-    assert det.detect(np.zeros((128, 128), np.uint8)).shape == (0, 5)
+    assert det.detect(np.zeros((128, 128), np.uint8)).boxes.shape == (0, 5)
 
 
 @pytest.mark.parametrize("kwargs, message", [

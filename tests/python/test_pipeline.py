@@ -73,7 +73,7 @@ def test_face_region_wins(fk):
     assert scores[~is_head].max() > 0  # the knee box did score the body
     closed = fk.close(mesh, scores, iterations=1)
     filtered, info = fk.filter_groups(mesh, closed, up=UP, keep_distance=0.1)
-    assert info["group_count"] >= 2
+    assert info.group_count >= 2
     assert filtered[~is_head].max() == 0, "the false positive on the knee survived"
     weights = fk.importance_weights(fk.smooth(mesh, filtered, iterations=2))
     assert weights[~is_head].max() == 0

@@ -36,14 +36,14 @@ def test_filter_groups_height_bias(fk):
     mesh = fk.Mesh(pos, np.arange(9).reshape(3, 3))
     s = np.array([1.5] * 3 + [1.0] * 3 + [0.5] * 3, np.float32)
     out, info = fk.filter_groups(mesh, s, up=(0, 0, 1), keep_distance=0.1)
-    assert info["dominant_group"] == 2 and info["group_count"] == 3
-    assert info["kept_groups"] == [2, 3]
-    assert info["biased_max_score"] == pytest.approx(1.95, abs=1e-5)
-    assert info["groups"][0]["biased_score"] == pytest.approx(1.575, abs=1e-5)
-    assert info["labels"].tolist() == [1, 1, 1, 2, 2, 2, 3, 3, 3]
+    assert info.dominant_group == 2 and info.group_count == 3
+    assert info.kept_groups == [2, 3]
+    assert info.biased_max_score == pytest.approx(1.95, abs=1e-5)
+    assert info.groups[0].biased_score == pytest.approx(1.575, abs=1e-5)
+    assert info.labels.tolist() == [1, 1, 1, 2, 2, 2, 3, 3, 3]
     np.testing.assert_allclose(out, [0, 0, 0, 1, 1, 1, 0.5, 0.5, 0.5])
     none, info = fk.filter_groups(mesh, np.zeros(9, np.float32))
-    assert info["dominant_group"] == 0 and info["biased_max_score"] == 0 and not none.any()
+    assert info.dominant_group == 0 and info.biased_max_score == 0 and not none.any()
 
 
 def test_weights(fk, strip):

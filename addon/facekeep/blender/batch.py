@@ -138,8 +138,8 @@ def process(path, name, job, settings, out):
     m = result.metrics
     timings["total"] = round(time.perf_counter() - t0, 4)
     return {"input": os.path.abspath(path), "name": name, "status": result.status, "message": result.message,
-            "objects": per_object, "views": m["views"], "renders": m["renders"], "boxes": m["boxes"],
-            "confidence": m["confidence"], "biased_max_score": m["biased_max_score"], "metrics": m,
+            "objects": per_object, "views": m.views, "renders": m.renders, "boxes": m.boxes,
+            "confidence": m.confidence, "biased_max_score": m.biased_max_score, "metrics": m.to_dict(),
             "seconds": timings, "settings": settings.to_dict(), "outputs": outputs}
 
 

@@ -5,6 +5,7 @@ Blender's Decimate modifier and measure triangles, face and body error, face ima
 error and the detection's precision and recall (definitions in core/report.py).
 Writes DIR/report.json and a self-contained DIR/report.html with pictures.
 """
+import dataclasses
 import json
 import os
 import platform
@@ -68,13 +69,8 @@ def _decimate(objects, mode, ratio, settings, height, strength=None):
             m.ratio = ratio
             m.use_collapse_triangulate = False
         else:
-            old = write.DECIMATE_STRENGTH
-            if strength is not None:
-                write.DECIMATE_STRENGTH = strength
-            try:
-                m = write.add_decimate(o, settings.group_name, ratio, height)
-            finally:
-                write.DECIMATE_STRENGTH = old
+            m = write.add_decimate(o, settings.group_name, ratio, height,
+                                   strength=write.DECIMATE_STRENGTH if strength is None else strength)
         mods.append((o, m))
 
     def remove():
@@ -117,18 +113,20 @@ def evaluate_sample(name, entry, path, settings, ratios):
     bpy.ops.wm.open_mainfile(filepath=path, load_ui=False)
     objects = [o for o in bpy.context.view_layer.objects if o.type == 'MESH']
     pos, nor, _ = scene_io.world_arrays(objects)
-    height = float(pos[:, 2].max() - pos[:, 2].min())
+    h = pos @ np.asarray(settings.up, np.float64)
+    height = float(h.max() - h.min())
     box = entry.get("face_box")
     job = DetectJob(bpy.context, settings, objects=objects)
     result = job.run(report=lambda m: None)
     weights = np.concatenate([write.group_weights(o, settings.group_name) for o in objects])
-    det = {"status": result.status, "confidence": result.metrics["confidence"], "boxes": result.metrics["boxes"],
-           "views": result.metrics["views"], "seconds": round(time.perf_counter() - t0, 2),
-           "biased_max_score": result.metrics["biased_max_score"], "timings": result.timings}
+    det = {"status": result.status, "confidence": result.metrics.confidence, "boxes": result.metrics.boxes,
+           "views": result.metrics.views, "seconds": round(time.perf_counter() - t0, 2),
+           "biased_max_score": result.metrics.biased_max_score, "timings": result.timings}
     sample = {"name": name, "title": entry.get("title", name), "detection": det, "ratios": [], "height": height}
     pictures = {"closeups": {}}
     shown = scene_io.rendered_objects(bpy.context)
-    with BlenderRenderer(shown, pos, type(settings)(resolution=384), bake=False) as renderer:
+    # the pictures at 384 px: enough for SSIM of the face, a third of the time of 512 (user's other settings kept)
+    with BlenderRenderer(shown, pos, dataclasses.replace(settings, resolution=384), bake=False) as renderer:
         per_object = [(o, write.group_weights(o, settings.group_name)) for o in objects]
         pictures["heat"] = _heat_image(objects, per_object, renderer, pos, box)
         if box is None:  # a negative: detection only

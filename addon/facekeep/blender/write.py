@@ -63,14 +63,14 @@ def group_weights(obj, name):
 def store_metrics(obj, result, settings, group_name):
     obj["facekeep"] = {
         "status": result.status,
-        "confidence": float(result.metrics["confidence"]),
-        "boxes": int(result.metrics["boxes"]),
-        "views": int(result.metrics["views"]),
-        "renders": int(result.metrics["renders"]),
-        "face_vertices": int(result.metrics["face_vertices"]),
+        "confidence": float(result.metrics.confidence),
+        "boxes": int(result.metrics.boxes),
+        "views": int(result.metrics.views),
+        "renders": int(result.metrics.renders),
+        "face_vertices": int(result.metrics.face_vertices),
         "seconds": float(sum(result.timings.values())),
         "group": group_name,
-        "metrics_json": json.dumps(result.metrics),
+        "metrics_json": json.dumps(result.metrics.to_dict()),
         "timings_json": json.dumps(result.timings),
         "settings_json": json.dumps(settings.to_dict()),
     }
@@ -87,11 +87,12 @@ def model_height(objects, up=(0, 0, 1)):
     return max(vals) - min(vals) if vals else 1.0
 
 
-def add_decimate(obj, group_name, ratio, height):
-    """Add or update the FaceKeep Decimate modifier on obj, driven by `group_name`."""
+def add_decimate(obj, group_name, ratio, height, strength=DECIMATE_STRENGTH, cap=DECIMATE_CAP):
+    """Add or update the FaceKeep Decimate modifier on obj, driven by `group_name` (strength
+    and cap: the mapping above; `evaluate` sweeps the strength)."""
     importance = group_weights(obj, group_name)
     derived = group_name + "_decimate"
-    set_group(obj, derived, DECIMATE_CAP * importance)
+    set_group(obj, derived, cap * importance)
     mod = obj.modifiers.get(MODIFIER_NAME)
     if mod is None or mod.type != 'DECIMATE':
         mod = obj.modifiers.new(MODIFIER_NAME, 'DECIMATE')
@@ -99,7 +100,7 @@ def add_decimate(obj, group_name, ratio, height):
     mod.ratio = ratio
     mod.vertex_group = derived
     mod.invert_vertex_group = True
-    mod.vertex_group_factor = min(1000.0, DECIMATE_STRENGTH * max(height, 1e-6))
+    mod.vertex_group_factor = min(1000.0, strength * max(height, 1e-6))
     mod.use_collapse_triangulate = False
     return mod
 

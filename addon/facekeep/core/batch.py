@@ -31,7 +31,8 @@ import time
 
 from . import files
 from .errors import FaceKeepError
-from .settings import PASSES, UP_AXES, Settings
+from .settings import Settings
+from .settings import fields as settings_fields
 
 INPUT_EXTENSIONS = (".blend", ".glb", ".gltf", ".fbx", ".obj", ".dae", ".zae", ".stl", ".ply")
 EXPORTS = ("weights", "glb", "fbx", "obj")
@@ -78,31 +79,38 @@ def _ratios(text):
 
 
 def add_settings_options(p):
-    d = Settings()
+    """One option per Settings field (core/settings.py holds names, defaults, ranges, help)."""
     g = p.add_argument_group("detection settings (as in the panel)")
-    g.add_argument("--engine", choices=("WORKBENCH", "EEVEE", "CYCLES"), default=d.engine, type=str.upper)
-    g.add_argument("--passes", type=_csv("passes", PASSES), default=d.passes, help="comma list of " + ",".join(PASSES))
-    g.add_argument("--sampling", choices=("DYNAMIC", "FIXED"), default=d.sampling, type=str.upper)
-    g.add_argument("--n-long", type=int, default=d.n_long)
-    g.add_argument("--n-lat", type=int, default=d.n_lat)
-    g.add_argument("--hit-threshold", type=int, default=d.hit_threshold)
-    g.add_argument("--max-level", type=int, default=d.max_level)
-    g.add_argument("--resolution", type=int, default=d.resolution)
-    g.add_argument("--up", choices=tuple(UP_AXES), default=d.up_axis, type=str.upper)
-    g.add_argument("--cascades", type=_csv("cascades"), default=d.cascades,
-                   help="comma list of cascade files (relative to --cascade-dir, or absolute)")
-    g.add_argument("--cascade-dir", default="")
-    g.add_argument("--importance", type=float, default=d.importance)
-    g.add_argument("--group-name", default=d.group_name)
-    g.add_argument("--no-refine", action="store_true", help="skip the close-up views")
+    for f in settings_fields():
+        m = f.metadata
+        if m["cli"] is False:
+            continue
+        flag = "--" + (m["cli"] or f.name).replace("_", "-")
+        if f.type is bool:
+            if f.default:
+                g.add_argument("--no-" + flag[2:], dest=f.name, action="store_false", help="skip: " + m["help"])
+            else:
+                g.add_argument(flag, dest=f.name, action="store_true", help=m["help"])
+            continue
+        kw = {"dest": f.name, "help": m["help"]}
+        if f.type is tuple:
+            default = f.default_factory()
+            kw.update(type=_csv(f.name, m["choices"]), default=default,
+                      help=m["help"] + " (comma list" + (f" of {','.join(m['choices'])}" if m["choices"] else "")
+                      + f"; default {','.join(default)})")
+        else:
+            kw.update(type=f.type, default=f.default)
+            if m["choices"]:
+                kw["choices"] = m["choices"]
+                if all(c == c.upper() for c in m["choices"]):
+                    kw["type"] = str.upper
+            elif m["range"]:
+                kw["help"] += f" ({m['range'][0]}..{m['range'][1]}, default {f.default})"
+        g.add_argument(flag, **kw)
 
 
 def settings_from(args):
-    s = Settings(engine=args.engine, passes=tuple(args.passes), sampling=args.sampling, n_long=args.n_long,
-                 n_lat=args.n_lat, hit_threshold=args.hit_threshold, max_level=args.max_level,
-                 resolution=args.resolution, up_axis=args.up, cascades=tuple(args.cascades),
-                 cascade_dir=args.cascade_dir, importance=args.importance, group_name=args.group_name,
-                 refine=not args.no_refine)
+    s = Settings(**{f.name: getattr(args, f.name) for f in settings_fields() if f.metadata["cli"] is not False})
     if getattr(args, "decimate", None):
         s.decimate_ratio = args.decimate
     try:

@@ -20,6 +20,7 @@ batch run can print it); .result holds the Result when it is exhausted.
 import dataclasses
 import math
 import time
+import typing
 
 import numpy as np
 
@@ -33,6 +34,21 @@ class RenderedView:
     projection: np.ndarray   # (4, 4) camera -> clip (OpenGL)
 
 
+class Renderer(typing.Protocol):
+    """Renders the character (blender/render.py; tests use a fake one)."""
+
+    def render(self, direction, pass_name, frame=None) -> RenderedView:
+        """direction: unit vector from the model toward the camera; frame: (N, 3) points the
+        view must show (None: the whole character)."""
+
+
+class Detector(typing.Protocol):
+    """Finds faces in one image (the native FaceDetector; tests use an oracle)."""
+
+    def detect(self, image):
+        """-> an object with boxes (float32[R, 5] x, y, w, h, confidence) and cascade (int[R])."""
+
+
 @dataclasses.dataclass
 class Progress:
     done: int
@@ -41,23 +57,51 @@ class Progress:
 
 
 @dataclasses.dataclass
+class Metrics:
+    """What a run measured; reports, the object's custom property and the panel read it."""
+    confidence: float            # agreement of directions and boxes on the face region, 0..1
+    views: int                   # rendered directions (sampling + close-ups)
+    sampling_views: int
+    refine_views: int
+    renders: int                 # images (views x passes)
+    boxes: int                   # detector boxes over all images
+    hit_views: int               # sampling directions with at least one box
+    agreeing_views: int          # directions whose boxes landed on the face region
+    agreeing_sampling_views: int
+    boxes_on_face: int
+    box_share_on_face: float
+    cascades_agreeing: list      # file names of the cascades with boxes on the face
+    passes_agreeing: list
+    biased_max_score: float      # thesis §3.6.3
+    group_count: int
+    kept_groups: list
+    face_vertices: int           # vertices of the kept region
+    important_vertices: int      # weight >= 0.5
+    vertices: int
+    outlier_vertices: int        # stray vertices far outside the model (ignored)
+    warnings: list
+
+    def to_dict(self):
+        return dataclasses.asdict(self)
+
+
+@dataclasses.dataclass
 class Result:
     status: str                  # "ok" or "no_face"
     weights: np.ndarray          # (V,) importance in [0, 1]
     scores: np.ndarray           # (V,) raw accumulated scores
     region: np.ndarray           # (V,) bool: the kept face region before smoothing
-    metrics: dict
+    metrics: Metrics
     timings: dict
     message: str = ""
 
 
 def load_native():
-    try:
-        from .. import _native
-    except ImportError as exc:
-        raise FaceKeepError(f"the FaceKeep native core is not available ({exc}); build it with "
-                            "scripts/build.sh for the Python that Blender runs") from exc
-    return _native
+    from .. import native_status
+    native, message = native_status()
+    if native is None:
+        raise FaceKeepError(f"{message}; build it with scripts/build.sh for the Python that Blender runs")
+    return native
 
 
 def rotate(v, axis, degrees):
@@ -124,7 +168,8 @@ class Detection:
     occ_positions / occ_triangles: every rendered surface (the character included).
     """
 
-    def __init__(self, settings, positions, triangles, occ_positions=None, occ_triangles=None, native=None):
+    def __init__(self, settings, positions, triangles, occ_positions=None, occ_triangles=None, native=None,
+                 detector=None):
         self.settings = settings.validate()
         self.fk = native or load_native()
         self.cascade_paths = settings.cascade_paths()
@@ -158,7 +203,7 @@ class Detection:
                 occ = np.clip(np.asarray(occ_positions, np.float64), lo - reach, hi + reach)
                 self.occluders = self.fk.Occluders(np.ascontiguousarray(occ, np.float32),
                                                    np.ascontiguousarray(occ_triangles))
-            self.detector = self.fk.FaceDetector(self.cascade_paths)
+            self.detector = detector or self.fk.FaceDetector(self.cascade_paths)
         except ValueError as exc:
             raise FaceKeepError(str(exc)) from exc
         self.positions = positions
@@ -196,11 +241,11 @@ class Detection:
             self.renders += 1
             self.timings["render"] += time.perf_counter() - t
             t = time.perf_counter()
-            found = self.detector.detect_details(rv.image)
+            found = self.detector.detect(rv.image)
             self.timings["detect"] += time.perf_counter() - t
             t = time.perf_counter()
             h, w = rv.image.shape[:2]
-            for box, cascade in zip(found["boxes"], found["cascade"]):
+            for box, cascade in zip(found.boxes, found.cascade):
                 gain = np.zeros_like(self.scores)
                 # each box on its own, so that confidence can ask where every box landed
                 self.fk.score_view(self.mesh, self.occluders, rv.view, rv.projection, w, h,
@@ -263,32 +308,32 @@ class Detection:
         cascades_agreeing = sorted({b["cascade"] for b in on_region})
         passes_agreeing = sorted({b["pass"] for b in on_region})
 
-        metrics = {
-            "confidence": round(float(confidence), 4),
-            "views": len(self.views),
-            "sampling_views": sum(1 for v in self.views if v["kind"] == "sampling"),
-            "refine_views": sum(1 for v in self.views if v["kind"] == "refine"),
-            "renders": self.renders,
-            "boxes": len(self.boxes),
-            "hit_views": self.hit_views(),
-            "agreeing_views": agree_all,
-            "agreeing_sampling_views": agree_dirs,
-            "boxes_on_face": len(on_region),
-            "box_share_on_face": round(float(share), 4),
-            "cascades_agreeing": [self.cascade_paths[c].rsplit("/", 1)[-1] for c in cascades_agreeing],
-            "passes_agreeing": passes_agreeing,
-            "biased_max_score": round(float(info["biased_max_score"]), 4),
-            "group_count": int(info["group_count"]),
-            "kept_groups": [int(g) for g in info["kept_groups"]],
-            "face_vertices": int(region.sum()),
-            "important_vertices": int((weights >= 0.5).sum()),
-            "vertices": int(len(weights)),
-            "outlier_vertices": int(self.outliers.sum()),
-            "warnings": list(self.warnings),
-        }
+        metrics = Metrics(
+            confidence=round(float(confidence), 4),
+            views=len(self.views),
+            sampling_views=sum(1 for v in self.views if v["kind"] == "sampling"),
+            refine_views=sum(1 for v in self.views if v["kind"] == "refine"),
+            renders=self.renders,
+            boxes=len(self.boxes),
+            hit_views=self.hit_views(),
+            agreeing_views=agree_all,
+            agreeing_sampling_views=agree_dirs,
+            boxes_on_face=len(on_region),
+            box_share_on_face=round(float(share), 4),
+            cascades_agreeing=[self.cascade_paths[c].rsplit("/", 1)[-1] for c in cascades_agreeing],
+            passes_agreeing=passes_agreeing,
+            biased_max_score=round(float(info.biased_max_score), 4),
+            group_count=int(info.group_count),
+            kept_groups=[int(g) for g in info.kept_groups],
+            face_vertices=int(region.sum()),
+            important_vertices=int((weights >= 0.5).sum()),
+            vertices=int(len(weights)),
+            outlier_vertices=int(self.outliers.sum()),
+            warnings=list(self.warnings)
+        )
         status = "ok"
-        message = (f"face found: {metrics['face_vertices']} vertices, confidence {confidence:.2f}, "
-                   f"{len(self.boxes)} boxes in {metrics['views']} views")
+        message = (f"face found: {metrics.face_vertices} vertices, confidence {confidence:.2f}, "
+                   f"{len(self.boxes)} boxes in {metrics.views} views")
         if not self.boxes:
             status, message = "no_face", "no face was detected in any view"
         elif not region.any() or confidence < s.min_confidence:

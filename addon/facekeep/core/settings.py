@@ -1,4 +1,12 @@
-"""Detection settings: one dataclass shared by the panel, the operator and the batch command."""
+"""Detection settings: the one place where a setting's name, type, default, range, choices and
+help text are written (no bpy).
+
+Each field of `Settings` is declared with `setting(...)`; from that metadata come the
+validation (`Settings.validate`), the command-line options (`core.batch`, `add_cli_options`),
+the JSON sent to batch workers (`to_dict` / `from_dict`) and the Blender panel's properties
+(`ui/properties.py` builds them from the fields marked `panel=True`). Adding a setting means
+adding one `setting(...)` line here.
+"""
 import dataclasses
 import os
 
@@ -9,59 +17,67 @@ DEFAULT_CASCADES = ("haarcascades/haarcascade_frontalface_alt2.xml",
                     "lbpcascades/lbpcascade_frontalface_improved.xml")
 ENGINES = ("WORKBENCH", "EEVEE", "CYCLES")
 PASSES = ("realistic", "shading", "occlusion")
+SAMPLINGS = ("DYNAMIC", "FIXED")
 UP_AXES = {"X": (1, 0, 0), "Y": (0, 1, 0), "Z": (0, 0, 1), "-X": (-1, 0, 0), "-Y": (0, -1, 0), "-Z": (0, 0, -1)}
+
+
+def setting(default, help, *, range=None, choices=None, label=None, panel=False, cli=None, open_low=False):
+    """A Settings field. range: (lo, hi) inclusive for numbers (open_low: lo itself excluded);
+    choices: allowed values (for a tuple field: allowed items); label: the panel's name;
+    panel: shown as a property in the panel; cli: the option name (without --), False for none."""
+    meta = {"help": help, "range": range, "choices": choices, "label": label, "panel": panel, "cli": cli,
+            "open_low": open_low}
+    if isinstance(default, tuple):
+        return dataclasses.field(default_factory=lambda: default, metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
 
 
 @dataclasses.dataclass
 class Settings:
-    engine: str = "WORKBENCH"           # realistic pass engine; shading is Workbench, occlusion Cycles
-    passes: tuple = ("realistic", "shading")
-    sampling: str = "DYNAMIC"           # DYNAMIC (geosphere levels) or FIXED (lat/long grid)
-    n_long: int = 8                     # FIXED
-    n_lat: int = 3                      # FIXED
-    hit_threshold: int = 3              # DYNAMIC: stop once this many views have face boxes
-    max_level: int = 2                  # DYNAMIC: last geosphere level (0 = 4 views, 1 = +12, 2 = +48)
-    resolution: int = 512               # square renders, pixels
-    cascades: tuple = DEFAULT_CASCADES  # file names relative to cascade_dir, or absolute paths
-    cascade_dir: str = ""               # "" = found automatically
-    up_axis: str = "Z"
-    close_iterations: int = 1
-    keep_distance: float = 0.1          # fraction of model height (thesis §3.6.3)
-    smooth_iterations: int = 0          # one-ring smoothing after the geodesic falloff
-    saturation: float = 0.4             # importance mapping: the score fraction that maps to 1
-    grow: float = 0.2                   # geodesic falloff width, fraction of the face region's size
-    importance: float = 1.0             # A in 1 + A * d / d_max (.weights export)
-    group_name: str = "FaceKeep"
-    decimate_ratio: float = 0.1
-    refine: bool = True                 # close-up views around the found face
-    refine_views: int = 5
-    head_closeups: bool = True          # when sampling agrees little (confidence < 2 x min): frame the top
-    head_fraction: float = 0.2          # ... this share of the model's height
-    cycles_samples: int = 16
-    min_confidence: float = 0.25        # below it the result is reported as "no face"
+    engine: str = setting("WORKBENCH", "render engine of the realistic (textured) pass; shading is Workbench, "
+                          "occlusion Cycles", choices=ENGINES, label="Engine", panel=True)
+    passes: tuple = setting(("realistic", "shading"), "passes rendered per view", choices=PASSES)
+    sampling: str = setting("DYNAMIC", "DYNAMIC: geosphere levels until enough views found a face; FIXED: a "
+                            "latitude/longitude grid", choices=SAMPLINGS, label="Sampling", panel=True)
+    n_long: int = setting(8, "FIXED sampling: longitudes", range=(1, 64), label="Longitudes", panel=True)
+    n_lat: int = setting(3, "FIXED sampling: latitudes", range=(1, 32), label="Latitudes", panel=True)
+    hit_threshold: int = setting(3, "DYNAMIC sampling: stop once this many view directions found a face",
+                                 range=(1, 1000), label="Hit Views", panel=True)
+    max_level: int = setting(2, "DYNAMIC sampling: last geosphere level (0: 4 views, 1: +12, 2: +48, 3: +192)",
+                             range=(0, 4), label="Max Level", panel=True)
+    resolution: int = setting(512, "square renders, pixels", range=(64, 4096), label="Resolution", panel=True)
+    cascades: tuple = setting(DEFAULT_CASCADES, "cascade files, relative to the cascade folder or absolute")
+    cascade_dir: str = setting("", "folder holding haarcascades/ and lbpcascades/ (empty: found automatically)")
+    up_axis: str = setting("Z", "the character's up axis", choices=tuple(UP_AXES), label="Up Axis", panel=True,
+                           cli="up")
+    close_iterations: int = setting(1, "morphological closing iterations (thesis §3.6.1)", range=(0, 20))
+    keep_distance: float = setting(0.1, "groups within this fraction of the model height of the dominant one "
+                                   "are kept (thesis §3.6.3)", range=(0.0, 1.0))
+    smooth_iterations: int = setting(0, "one-ring smoothing after the geodesic falloff", range=(0, 100))
+    saturation: float = setting(0.4, "importance mapping: the score fraction that maps to 1", range=(0.0, 1.0),
+                                open_low=True)
+    grow: float = setting(0.2, "geodesic falloff width, fraction of the face region's size", range=(0.0, 2.0))
+    importance: float = setting(1.0, "A in the exported weights 1 + A * importance", range=(0.0, 100.0),
+                                label="Importance", panel=True)
+    group_name: str = setting("FaceKeep", "the vertex group that receives the importance", label="Vertex Group",
+                              panel=True)
+    decimate_ratio: float = setting(0.1, "Decimate ratio (share of triangles kept)", range=(0.0, 1.0),
+                                    open_low=True, label="Ratio", panel=True, cli=False)
+    refine: bool = setting(True, "close-up views around the found face, scored again", label="Close-ups",
+                           panel=True)
+    refine_views: int = setting(5, "how many close-up views", range=(0, 32))
+    head_closeups: bool = setting(True, "when the sampling views agree little (confidence < 2 x the minimum), "
+                                  "frame the top of the model from around it")
+    head_fraction: float = setting(0.2, "the head close-ups frame this share of the model's height",
+                                   range=(0.0, 1.0), open_low=True)
+    cycles_samples: int = setting(16, "Cycles samples of the occlusion (and a Cycles realistic) pass",
+                                  range=(1, 4096))
+    min_confidence: float = setting(0.25, "below this confidence the result is reported as no face",
+                                    range=(0.0, 1.0))
 
     def validate(self):
-        if self.engine not in ENGINES:
-            raise FaceKeepError(f"engine must be one of {', '.join(ENGINES)}, got {self.engine!r}")
-        unknown = [p for p in self.passes if p not in PASSES]
-        if unknown or not self.passes:
-            raise FaceKeepError(f"passes must be a non-empty subset of {', '.join(PASSES)}, got {self.passes!r}")
-        if self.sampling not in ("DYNAMIC", "FIXED"):
-            raise FaceKeepError(f"sampling must be DYNAMIC or FIXED, got {self.sampling!r}")
-        if self.up_axis not in UP_AXES:
-            raise FaceKeepError(f"up axis must be one of {', '.join(UP_AXES)}, got {self.up_axis!r}")
-        for name, lo, hi in (("resolution", 64, 4096), ("n_long", 1, 64), ("n_lat", 1, 32),
-                             ("hit_threshold", 1, 1000), ("max_level", 0, 4), ("refine_views", 0, 32),
-                             ("close_iterations", 0, 20), ("smooth_iterations", 0, 100)):
-            value = getattr(self, name)
-            if not lo <= value <= hi:
-                raise FaceKeepError(f"{name} must be in {lo}..{hi}, got {value}")
-        if not 0 < self.saturation <= 1:
-            raise FaceKeepError(f"saturation must be in (0, 1], got {self.saturation}")
-        if not 0 <= self.grow <= 2:
-            raise FaceKeepError(f"grow must be in [0, 2], got {self.grow}")
-        if not 0 < self.decimate_ratio <= 1:
-            raise FaceKeepError(f"decimate ratio must be in (0, 1], got {self.decimate_ratio}")
+        for f in dataclasses.fields(self):
+            check_value(f, getattr(self, f.name))
         if not self.group_name.strip():
             raise FaceKeepError("the vertex group name is empty")
         return self
@@ -91,18 +107,44 @@ class Settings:
         return paths
 
     def to_dict(self):
-        d = dataclasses.asdict(self)
-        d["passes"] = list(self.passes)
-        d["cascades"] = list(self.cascades)
-        return d
+        return {f.name: list(v) if isinstance(v, tuple) else v
+                for f, v in ((f, getattr(self, f.name)) for f in dataclasses.fields(self))}
 
     @classmethod
     def from_dict(cls, d):
-        fields = {f.name for f in dataclasses.fields(cls)}
-        unknown = set(d) - fields
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        unknown = set(d) - set(fields)
         if unknown:
             raise FaceKeepError(f"unknown settings: {', '.join(sorted(unknown))}")
-        s = cls(**d)
-        s.passes = tuple(s.passes)
-        s.cascades = tuple(s.cascades)
-        return s
+        return cls(**{k: tuple(v) if fields[k].type in (tuple, "tuple") else v for k, v in d.items()})
+
+
+def check_value(field, value):
+    """A FaceKeepError naming the setting when value breaks its field's type, range or choices."""
+    m, name = field.metadata, field.name
+    kind = field.type if isinstance(field.type, type) else {"int": int, "float": float, "str": str,
+                                                             "bool": bool, "tuple": tuple}[field.type]
+    ok_type = (isinstance(value, kind) and not (kind is int and isinstance(value, bool))) or \
+        (kind is float and isinstance(value, int) and not isinstance(value, bool))
+    if not ok_type:
+        raise FaceKeepError(f"{name} must be a {kind.__name__}, got {value!r}")
+    if m["choices"] is not None:
+        if kind is tuple:
+            bad = [v for v in value if v not in m["choices"]]
+            if bad or not value:
+                raise FaceKeepError(f"{name} must be a non-empty subset of {', '.join(m['choices'])}, got {value!r}")
+        elif value not in m["choices"]:
+            raise FaceKeepError(f"{name} must be one of {', '.join(m['choices'])}, got {value!r}")
+    if m["range"] is not None:
+        lo, hi = m["range"]
+        if not (lo < value <= hi if m["open_low"] else lo <= value <= hi):
+            raise FaceKeepError(f"{name} must be in {'(' if m['open_low'] else '['}{lo}, {hi}], got {value}")
+
+
+def fields():
+    return dataclasses.fields(Settings)
+
+
+def panel_fields():
+    """The settings the panel shows as properties of their own."""
+    return [f for f in fields() if f.metadata["panel"]]

@@ -2,7 +2,7 @@
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 
-from ..core.settings import Settings
+from ..core.settings import PASSES, Settings, panel_fields
 
 CASCADE_FILES = {
     "ALT2": "haarcascades/haarcascade_frontalface_alt2.xml",
@@ -13,60 +13,70 @@ CASCADE_FILES = {
 }
 
 
+# How the panel presents some choices and values (names and ranges come from core/settings.py)
+CHOICE_LABELS = {
+    "engine": {"WORKBENCH": ("Workbench", "Fast: texture colours with studio light"),
+               "EEVEE": ("EEVEE", "Materials with real-time lighting"),
+               "CYCLES": ("Cycles", "Path-traced materials (slow on the CPU)")},
+    "sampling": {"DYNAMIC": ("Dynamic", "Geosphere levels until enough views found a face"),
+                 "FIXED": ("Fixed", "A latitude/longitude grid of views")},
+}
+SUBTYPES = {"resolution": 'PIXEL'}
+OPEN_LOW_STEP = 0.001  # the smallest value the panel offers above an excluded lower bound
+
+
+def _property(f):
+    """A Blender property for a Settings field, from its metadata."""
+    m = f.metadata
+    common = {"name": m["label"], "description": m["help"][0].upper() + m["help"][1:], "default": f.default}
+    if f.type is bool:
+        return BoolProperty(**common)
+    if f.type is str and m["choices"]:
+        labels = CHOICE_LABELS.get(f.name, {})
+        items = [(c, *labels.get(c, (c, f"{m['label']} {c}"))) for c in m["choices"]]
+        return EnumProperty(items=items, **common)
+    if f.type is str:
+        return StringProperty(**common)
+    lo, hi = m["range"]
+    if m["open_low"]:
+        lo += OPEN_LOW_STEP
+    if f.type is int:
+        return IntProperty(min=lo, max=hi, subtype=SUBTYPES.get(f.name, 'NONE'), **common)
+    return FloatProperty(min=lo, max=hi, **common)
+
+
 class FaceKeepSettings(bpy.types.PropertyGroup):
-    engine: EnumProperty(
-        name="Engine", description="Render engine of the realistic (textured) pass",
-        items=[("WORKBENCH", "Workbench", "Fast: texture colours with studio light"),
-               ("EEVEE", "EEVEE", "Materials with real-time lighting"),
-               ("CYCLES", "Cycles", "Path-traced materials (slow on the CPU)")],
-        default="WORKBENCH")
-    pass_realistic: BoolProperty(name="Realistic", default=True,
-                                 description="Render with materials and textures")
-    pass_shading: BoolProperty(name="Shading", default=True,
-                               description="Render the untextured grey model with studio light")
-    pass_occlusion: BoolProperty(name="Occlusion", default=False,
-                                 description="Render ambient occlusion only (Cycles, slower)")
-    sampling: EnumProperty(
-        name="Sampling", items=[("DYNAMIC", "Dynamic", "Geosphere levels until enough views found a face"),
-                                ("FIXED", "Fixed", "A latitude/longitude grid of views")],
-        default="DYNAMIC")
-    n_long: IntProperty(name="Longitudes", default=8, min=1, max=64)
-    n_lat: IntProperty(name="Latitudes", default=3, min=1, max=32)
-    hit_threshold: IntProperty(name="Hit Views", default=3, min=1, max=100,
-                               description="Stop sampling once this many view directions found a face")
-    max_level: IntProperty(name="Max Level", default=2, min=0, max=4,
-                           description="Last geosphere level (0: 4 views, 1: +12, 2: +48, 3: +192)")
-    resolution: IntProperty(name="Resolution", default=512, min=64, max=4096, subtype='PIXEL')
-    cascade_alt2: BoolProperty(name="Haar alt2", default=True)
-    cascade_default: BoolProperty(name="Haar default", default=False)
-    cascade_alt: BoolProperty(name="Haar alt", default=False)
-    cascade_lbp_improved: BoolProperty(name="LBP improved", default=True)
-    cascade_lbp: BoolProperty(name="LBP", default=False)
-    refine: BoolProperty(name="Close-ups", default=True,
-                         description="Render close-up views around the found face and score again")
-    up_axis: EnumProperty(name="Up Axis", items=[(a, a, f"The character's up axis is {a}")
-                                                 for a in ("Z", "Y", "X", "-Z", "-Y", "-X")], default="Z")
-    scope: EnumProperty(
-        name="Character", items=[("ACTIVE_CHILDREN", "Active + Children",
-                                  "The active object and its mesh children (an armature's meshes)"),
-                                 ("SELECTED", "Selected Meshes", "Every selected mesh object")],
-        default="ACTIVE_CHILDREN")
-    importance: FloatProperty(name="Importance", default=1.0, min=0.0, max=100.0,
-                              description="A in the exported weights 1 + A * importance")
-    group_name: StringProperty(name="Vertex Group", default="FaceKeep")
-    decimate_ratio: FloatProperty(name="Ratio", default=0.1, min=0.001, max=1.0,
-                                  description="Decimate ratio (share of triangles kept)")
+    """The panel's settings: one property per Settings field marked panel=True, plus the
+    passes and cascades as check boxes and the character scope."""
+    __annotations__ = {
+        **{f.name: _property(f) for f in panel_fields()},
+        "pass_realistic": BoolProperty(name="Realistic", default="realistic" in Settings().passes,
+                                       description="Render with materials and textures"),
+        "pass_shading": BoolProperty(name="Shading", default="shading" in Settings().passes,
+                                     description="Render the untextured grey model with studio light"),
+        "pass_occlusion": BoolProperty(name="Occlusion", default="occlusion" in Settings().passes,
+                                       description="Render ambient occlusion only (Cycles, slower)"),
+        **{"cascade_" + key.lower(): BoolProperty(name=label, default=CASCADE_FILES[key] in Settings().cascades)
+           for key, label in (("ALT2", "Haar alt2"), ("DEFAULT", "Haar default"), ("ALT", "Haar alt"),
+                              ("LBP_IMPROVED", "LBP improved"), ("LBP", "LBP"))},
+        "scope": EnumProperty(
+            name="Character", items=[("ACTIVE_CHILDREN", "Active + Children",
+                                      "The active object and its mesh children (an armature's meshes)"),
+                                     ("SELECTED", "Selected Meshes", "Every selected mesh object")],
+            default="ACTIVE_CHILDREN"),
+    }
 
     def to_settings(self, prefs=None):
         cascades = tuple(path for key, path in CASCADE_FILES.items()
                          if getattr(self, "cascade_" + key.lower()))
-        passes = tuple(p for p in ("realistic", "shading", "occlusion") if getattr(self, "pass_" + p))
-        return Settings(engine=self.engine, passes=passes, sampling=self.sampling, n_long=self.n_long,
-                        n_lat=self.n_lat, hit_threshold=self.hit_threshold, max_level=self.max_level,
-                        resolution=self.resolution, cascades=cascades,
-                        cascade_dir=(prefs.cascade_dir if prefs else ""), up_axis=self.up_axis,
-                        importance=self.importance, group_name=self.group_name,
-                        decimate_ratio=self.decimate_ratio, refine=self.refine)
+        passes = tuple(p for p in PASSES if getattr(self, "pass_" + p))
+        return Settings(**{f.name: _value(f, getattr(self, f.name)) for f in panel_fields()}, passes=passes,
+                        cascades=cascades, cascade_dir=(prefs.cascade_dir if prefs else ""))
+
+
+def _value(field, v):
+    """Blender keeps floats in single precision: 0.1 reads back as 0.10000000149."""
+    return float(f"{v:.7g}") if field.type is float else v
 
 
 class FaceKeepPreferences(bpy.types.AddonPreferences):

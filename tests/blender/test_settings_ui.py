@@ -1,0 +1,34 @@
+"""The panel's properties are built from core/settings.py: every field marked panel=True has a
+property with the same default, range and choices, and the untouched panel gives the defaults."""
+import os
+import sys
+
+import bpy
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import fkt  # noqa: E402
+
+from facekeep.core.settings import Settings, panel_fields  # noqa: E402
+from facekeep.ui.properties import OPEN_LOW_STEP  # noqa: E402
+
+bpy.ops.wm.read_factory_settings(use_empty=True)
+fkt.register()
+rna = bpy.types.Scene.bl_rna.properties["facekeep"].fixed_type.properties
+fkt.check(len(panel_fields()) >= 10, f"the panel shows {len(panel_fields())} settings")
+for f in panel_fields():
+    p = rna.get(f.name)
+    fkt.check(p is not None, f"{f.name}: the panel has it")
+    if p is None:
+        continue
+    same = abs(p.default - f.default) < 1e-6 if f.type is float else p.default == f.default
+    fkt.check(same, f"{f.name}: default {p.default!r} == {f.default!r}")
+    m = f.metadata
+    if m["range"]:
+        lo = m["range"][0] + (OPEN_LOW_STEP if m["open_low"] else 0)
+        fkt.check(abs(p.hard_min - lo) < 1e-6 and abs(p.hard_max - m["range"][1]) < 1e-6,
+                  f"{f.name}: range {p.hard_min}..{p.hard_max} == {lo}..{m['range'][1]}")
+    if m["choices"]:
+        fkt.check(tuple(i.identifier for i in p.enum_items) == tuple(m["choices"]), f"{f.name}: choices")
+fkt.check(bpy.context.scene.facekeep.to_settings() == Settings(),
+          "the untouched panel gives the default settings")
+fkt.done()
