@@ -254,6 +254,14 @@ cv::Mat to_gray8(const ImageView& im) {
     return out;
 }
 
+// Renders have a flat world colour: gray levels within kBackgroundTolerance of the corners'
+// value (of 255) count as background.
+// The crop keeps kCropMargin pixels plus 1/kCropMarginDivisor of the found extent around it,
+// so a cascade window centred on a face at the silhouette's edge still fits.
+constexpr int kBackgroundTolerance = 2;
+constexpr int kCropMargin = 4;
+constexpr int kCropMarginDivisor = 20;
+
 // The bounding box (with a margin) of the pixels that differ from the
 // background, when the four corners agree on one flat background value; the
 // whole image otherwise. An empty rectangle when nothing differs.
@@ -263,12 +271,12 @@ cv::Rect foreground(const cv::Mat& gray) {
                       gray.at<std::uint8_t>(h - 1, w - 1)};
     const int bg = c[0];
     for (int v : c)
-        if (std::abs(v - bg) > 2) return {0, 0, w, h};
+        if (std::abs(v - bg) > kBackgroundTolerance) return {0, 0, w, h};
     int x0 = w, y0 = h, x1 = -1, y1 = -1;
     for (int y = 0; y < h; ++y) {
         const std::uint8_t* row = gray.ptr<std::uint8_t>(y);
         for (int x = 0; x < w; ++x)
-            if (std::abs(row[x] - bg) > 2) {
+            if (std::abs(row[x] - bg) > kBackgroundTolerance) {
                 x0 = std::min(x0, x);
                 x1 = std::max(x1, x);
                 y0 = std::min(y0, y);
@@ -276,7 +284,7 @@ cv::Rect foreground(const cv::Mat& gray) {
             }
     }
     if (x1 < 0) return {};
-    const int margin = 4 + std::max(x1 - x0, y1 - y0) / 20;
+    const int margin = kCropMargin + std::max(x1 - x0, y1 - y0) / kCropMarginDivisor;
     x0 = std::max(0, x0 - margin);
     y0 = std::max(0, y0 - margin);
     x1 = std::min(w - 1, x1 + margin);

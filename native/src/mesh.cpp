@@ -8,6 +8,7 @@
 #include "facekeep/mesh.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -137,11 +138,88 @@ void weld_tolerant(const std::vector<float>& p, const std::array<float, 6>& box,
             }
 }
 
+// The three welded nodes of triangle t; false when two corners weld together (degenerate).
+bool triangle_nodes(const std::vector<std::uint32_t>& triangles, const std::vector<std::uint32_t>& vertex_node,
+                    std::size_t t, std::uint32_t n3[3]) {
+    for (int k = 0; k < 3; ++k) n3[k] = vertex_node[triangles[3 * t + k]];
+    return n3[0] != n3[1] && n3[1] != n3[2] && n3[0] != n3[2];
+}
+
+std::array<float, 6> bounding_box(const std::vector<float>& p) {
+    std::array<float, 6> box = {p[0], p[1], p[2], p[0], p[1], p[2]};
+    for (std::size_t i = 0; i < p.size(); i += 3)
+        for (int k = 0; k < 3; ++k) {
+            box[k] = std::min(box[k], p[i + k]);
+            box[3 + k] = std::max(box[3 + k], p[i + k]);
+        }
+    return box;
+}
+
+// node ids, numbered in order of their lowest vertex
+void number_nodes(UnionFind& sets, std::size_t vertex_count, std::vector<std::uint32_t>& vertex_node,
+                  std::vector<std::uint32_t>& node_first_vertex) {
+    vertex_node.resize(vertex_count);
+    for (std::size_t v = 0; v < vertex_count; ++v) {
+        std::uint32_t root = sets.find(static_cast<std::uint32_t>(v));
+        if (root == v) {
+            vertex_node[v] = static_cast<std::uint32_t>(node_first_vertex.size());
+            node_first_vertex.push_back(root);
+        } else {
+            vertex_node[v] = vertex_node[root];
+        }
+    }
+}
+
+// CSR one-rings of the nodes through the edges of the non-degenerate triangles; returns
+// how many triangles those are.
+std::size_t build_adjacency(const std::vector<std::uint32_t>& triangles, const std::vector<std::uint32_t>& vertex_node,
+                            std::size_t nodes, std::vector<std::uint32_t>& offsets,
+                            std::vector<std::uint32_t>& adjacency) {
+    const std::size_t triangle_count = triangles.size() / 3;
+    std::uint32_t n3[3];
+    // count edge ends per node (both directions of all three edges)
+    std::size_t valid = 0;
+    std::vector<std::uint32_t> degree(nodes + 1, 0);
+    for (std::size_t t = 0; t < triangle_count; ++t) {
+        if (!triangle_nodes(triangles, vertex_node, t, n3)) continue;
+        ++valid;
+        for (std::uint32_t n : n3) degree[n] += 2;
+    }
+    // CSR offsets, then fill
+    std::vector<std::uint32_t> start(nodes + 1, 0);
+    for (std::size_t n = 0; n < nodes; ++n) start[n + 1] = start[n] + degree[n];
+    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    std::vector<std::uint32_t> ends(start[nodes]);
+    for (std::size_t t = 0; t < triangle_count; ++t) {
+        if (!triangle_nodes(triangles, vertex_node, t, n3)) continue;
+        for (int k = 0; k < 3; ++k) {
+            std::uint32_t a = n3[k], b = n3[(k + 1) % 3];
+            ends[fill[a]++] = b;
+            ends[fill[b]++] = a;
+        }
+    }
+    // sort and deduplicate each row in place
+    offsets.assign(nodes + 1, 0);
+    std::size_t out = 0;
+    for (std::size_t n = 0; n < nodes; ++n) {
+        auto first = ends.begin() + start[n], last = ends.begin() + start[n + 1];
+        std::sort(first, last);
+        last = std::unique(first, last);
+        for (auto it = first; it != last; ++it) ends[out++] = *it;
+        offsets[n + 1] = static_cast<std::uint32_t>(out);
+    }
+    ends.resize(out);
+    ends.shrink_to_fit();
+    adjacency = std::move(ends);
+    return valid;
+}
+
 }  // namespace
 
 Mesh::Mesh(const float* positions, std::size_t vertex_count, const std::uint32_t* triangles,
            std::size_t triangle_count, float weld_tolerance) {
     using detail::fail;
+    // check the input
     if (vertex_count == 0) fail("positions is empty: a mesh needs at least one vertex");
     if (vertex_count >= std::numeric_limits<std::uint32_t>::max())
         fail("positions has ", vertex_count, " rows, more than 32-bit indices can address");
@@ -152,76 +230,17 @@ Mesh::Mesh(const float* positions, std::size_t vertex_count, const std::uint32_t
         if (triangles[i] >= vertex_count)
             fail("triangles[", i / 3, ", ", i % 3, "] = ", triangles[i], " is out of range for ", vertex_count,
                  " vertices");
-
     positions_.assign(positions, positions + 3 * vertex_count);
     triangles_.assign(triangles, triangles + 3 * triangle_count);
 
-    // bounds
-    bounds_ = {positions_[0], positions_[1], positions_[2], positions_[0], positions_[1], positions_[2]};
-    for (std::size_t i = 0; i < vertex_count; ++i)
-        for (int k = 0; k < 3; ++k) {
-            bounds_[k] = std::min(bounds_[k], positions_[3 * i + k]);
-            bounds_[3 + k] = std::max(bounds_[3 + k], positions_[3 * i + k]);
-        }
-
-    // weld
+    bounds_ = bounding_box(positions_);
+    // weld: vertices within tolerance x diagonal become one node
     UnionFind sets(vertex_count);
     const double tol = static_cast<double>(weld_tolerance) * diagonal();
     if (tol > 0.0) weld_tolerant(positions_, bounds_, tol, sets);
     else weld_exact(positions_, sets);
-
-    // node ids, numbered in order of their lowest vertex
-    vertex_node_.resize(vertex_count);
-    for (std::size_t v = 0; v < vertex_count; ++v) {
-        std::uint32_t root = sets.find(static_cast<std::uint32_t>(v));
-        if (root == v) {
-            vertex_node_[v] = static_cast<std::uint32_t>(node_first_vertex_.size());
-            node_first_vertex_.push_back(root);
-        } else {
-            vertex_node_[v] = vertex_node_[root];
-        }
-    }
-    const std::size_t nodes = node_first_vertex_.size();
-
-    // count edge ends per node (both directions of all three edges)
-    std::vector<std::uint32_t> degree(nodes + 1, 0);
-    for (std::size_t t = 0; t < triangle_count; ++t) {
-        std::uint32_t a = vertex_node_[triangles_[3 * t]], b = vertex_node_[triangles_[3 * t + 1]],
-                      c = vertex_node_[triangles_[3 * t + 2]];
-        if (a == b || b == c || a == c) continue;
-        ++valid_triangles_;
-        degree[a] += 2;
-        degree[b] += 2;
-        degree[c] += 2;
-    }
-
-    // build CSR offsets, fill, then sort and deduplicate each row in place
-    std::vector<std::uint32_t> start(nodes + 1, 0);
-    for (std::size_t n = 0; n < nodes; ++n) start[n + 1] = start[n] + degree[n];
-    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
-    std::vector<std::uint32_t> ends(start[nodes]);
-    for (std::size_t t = 0; t < triangle_count; ++t) {
-        std::uint32_t n3[3] = {vertex_node_[triangles_[3 * t]], vertex_node_[triangles_[3 * t + 1]],
-                               vertex_node_[triangles_[3 * t + 2]]};
-        if (n3[0] == n3[1] || n3[1] == n3[2] || n3[0] == n3[2]) continue;
-        for (int k = 0; k < 3; ++k) {
-            std::uint32_t a = n3[k], b = n3[(k + 1) % 3];
-            ends[fill[a]++] = b;
-            ends[fill[b]++] = a;
-        }
-    }
-    offsets_.assign(nodes + 1, 0);
-    std::size_t out = 0;
-    for (std::size_t n = 0; n < nodes; ++n) {
-        auto first = ends.begin() + start[n], last = ends.begin() + start[n + 1];
-        std::sort(first, last);
-        last = std::unique(first, last);
-        for (auto it = first; it != last; ++it) ends[out++] = *it;
-        offsets_[n + 1] = static_cast<std::uint32_t>(out);
-    }
-    ends.resize(out);
-    ends.shrink_to_fit();
-    adjacency_ = std::move(ends);
+    number_nodes(sets, vertex_count, vertex_node_, node_first_vertex_);
+    valid_triangles_ = build_adjacency(triangles_, vertex_node_, node_first_vertex_.size(), offsets_, adjacency_);
 }
 
 std::vector<std::uint32_t> Mesh::neighbors(std::size_t v) const {

@@ -6,8 +6,10 @@
 // every level returns exactly the vertices new to it.
 #include "facekeep/sampling.h"
 
-#include <cmath>
+#include <glm/glm.hpp>
+
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <utility>
 
@@ -18,14 +20,9 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-struct D3 {
-    double x, y, z;
-};
-D3 operator+(D3 a, D3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
-D3 operator*(double s, D3 a) { return {s * a.x, s * a.y, s * a.z}; }
-double dot(D3 a, D3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-D3 cross(D3 a, D3 b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
-D3 normalized(D3 a) { return (1.0 / std::sqrt(dot(a, a))) * a; }
+using D3 = glm::dvec3;  // directions are built in double, returned as float
+
+D3 normalized(D3 a) { return glm::normalize(a); }
 Vec3 to_vec(D3 a) { return {static_cast<float>(a.x), static_cast<float>(a.y), static_cast<float>(a.z)}; }
 D3 from_vec(const Vec3& v) { return {v[0], v[1], v[2]}; }
 

@@ -27,6 +27,20 @@ def done():
     print("all checks passed")
 
 
+def run_tests(namespace):
+    """Run every test_* function of a test script in order; an exception fails that test only."""
+    import traceback
+    for name, fn in list(namespace.items()):
+        if name.startswith("test_") and callable(fn):
+            print(f"== {name}")
+            try:
+                fn()
+            except Exception as exc:  # report and go on with the next test
+                traceback.print_exc()
+                check(False, f"{name} raised {type(exc).__name__}: {exc}")
+    done()
+
+
 def register():
     if not hasattr(bpy.types.Scene, "facekeep"):
         facekeep.register()

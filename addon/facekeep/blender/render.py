@@ -19,6 +19,20 @@ from ..core.images import read_bmp
 from ..core.pipeline import RenderedView
 
 ENGINE_IDS = {"WORKBENCH": "BLENDER_WORKBENCH", "EEVEE": "BLENDER_EEVEE", "CYCLES": "CYCLES"}
+# A flat, dark world: the detector searches only the part of an image that differs from a flat
+# background (native/src/detector.cpp), and a dark one keeps the silhouette's contrast.
+BACKGROUND = (0.05, 0.05, 0.05)
+SUN_ENERGY = 3.0  # with Workbench's studio light; the textured pass of EEVEE/Cycles is lit by it
+# Framing: a full view shows the character with 6 % to spare (the detector's crop margin and
+# the head's outline stay inside); a close-up shows its points with 50 % around them (the
+# cascades need the face's context: brow, chin, ears). The camera stands 2 radii from the
+# centre and clips at 0.01 and 4 radii, so any model size frames alike.
+FULL_MARGIN = 1.06
+CLOSEUP_MARGIN = 1.5
+# The occlusion pass: AO over 0.3 model radii, then a cube: raw AO of a face is nearly white;
+# measured (issue 3) MakeHuman 0 -> 3 boxes in 16 views, the victim 1 -> 2.
+AO_DISTANCE = 0.3
+AO_POWER = 3.0
 
 
 @contextlib.contextmanager
@@ -93,15 +107,15 @@ class BlenderRenderer:
         self.scene.collection.objects.link(self.camera)
         self.scene.camera = self.camera
         world = self._new(bpy.data.worlds, "FaceKeep world")
-        world.color = (0.05, 0.05, 0.05)
+        world.color = BACKGROUND
         world.use_nodes = True
         bg = world.node_tree.nodes.get("Background")
-        bg.inputs["Color"].default_value = (0.05, 0.05, 0.05, 1)
+        bg.inputs["Color"].default_value = (*BACKGROUND, 1)
         bg.inputs["Strength"].default_value = 1.0
         self.world = world
         self.scene.world = world
         sun_data = self._new(bpy.data.lights, "FaceKeep light", 'SUN')
-        sun_data.energy = 3.0
+        sun_data.energy = SUN_ENERGY
         self.sun = self._new(bpy.data.objects, "FaceKeep light", sun_data)
         self.scene.collection.objects.link(self.sun)
 
@@ -196,17 +210,17 @@ class BlenderRenderer:
             nt.nodes.clear()
             ao = nt.nodes.new("ShaderNodeAmbientOcclusion")
             ao.samples = 16
-            ao.inputs["Distance"].default_value = 0.3 * self.radius
+            ao.inputs["Distance"].default_value = AO_DISTANCE * self.radius
             # raw AO of a face is nearly white (its creases are small): a power curve gives
             # the cascades contrast to work with
             power = nt.nodes.new("ShaderNodeMath")
             power.operation = 'POWER'
-            power.inputs[1].default_value = 3.0
+            power.inputs[1].default_value = AO_POWER
             emit = nt.nodes.new("ShaderNodeEmission")
             geo = nt.nodes.new("ShaderNodeNewGeometry")
             mix = nt.nodes.new("ShaderNodeMixShader")
             dark = nt.nodes.new("ShaderNodeBackground")  # back faces: the flat world colour
-            dark.inputs["Color"].default_value = (0.05, 0.05, 0.05, 1)
+            dark.inputs["Color"].default_value = (*BACKGROUND, 1)
             out = nt.nodes.new("ShaderNodeOutputMaterial")
             nt.links.new(ao.outputs["AO"], power.inputs[0])
             nt.links.new(power.outputs["Value"], emit.inputs["Color"])
@@ -249,7 +263,7 @@ class BlenderRenderer:
         px, py = rel @ np.array(x), rel @ np.array(y)
         cx, cy = (px.min() + px.max()) / 2, (py.min() + py.max()) / 2
         extent = max(px.max() - px.min(), py.max() - py.min(), 1e-6 * self.radius)
-        margin = 1.06 if frame is None else 1.5
+        margin = FULL_MARGIN if frame is None else CLOSEUP_MARGIN
         cam = self.camera
         cam.data.ortho_scale = extent * margin
         cam.data.clip_start = 0.01 * self.radius

@@ -118,6 +118,22 @@ def rotate(v, axis, degrees):
 # percentile box of a T-pose already spans its arms, and nothing of a body lies a whole
 # body-size beyond it.
 OUTLIER_PERCENTILE = 1.0
+# Level 0 of the geosphere holds the two poles, which look straight down on the head (or up
+# from the feet): directions within ~8 degrees of the up axis are dropped.
+POLE_COSINE = 0.99
+# Close-up offsets (yaw, pitch in degrees) around the direction the face was seen from, in
+# order of use: the cascades find the samples' faces from 0 to +-45 degrees of yaw (the weakest,
+# the UFO:AI female head, to +-20) and at smaller pitch (shared/assets/SOURCES.md).
+REFINE_OFFSETS = ((0, 0), (25, 0), (-25, 0), (0, 20), (0, -20), (45, 0), (-45, 0), (0, 35), (0, -35))
+# Confidence is full once boxes from this many distinct sampling directions land on the face
+# region. One frontal view gives 3-4 boxes (cascades x passes) from one direction, so the count
+# is of directions; 3 was chosen with the 0.25 threshold on the issue-4 samples (weakest real
+# face 0.50, Mr. Fixit 0.17). It equals the default hit_threshold only by coincidence.
+FULL_AGREEMENT_DIRECTIONS = 3
+# Head close-ups run when the sampling views agree less than this multiple of min_confidence:
+# of the issue-4 samples only Sydney (0.10) and Mr. Fixit (0.17) were below 0.5, every other
+# one was at least 0.63.
+HEAD_CLOSEUP_FACTOR = 2.0
 # Occluders (other scene objects) may be larger than the character (a floor), but none that
 # lies a hundred character sizes away can hide any of it: their coordinates are clamped there.
 OCCLUDER_REACH = 100.0
@@ -226,7 +242,7 @@ class Detection:
         for level in range(s.max_level + 1):
             d = fk.geosphere_directions(level, up=up)
             if level == 0:  # the poles look straight down/up on the head: useless
-                d = d[np.abs(d @ up) < 0.99]
+                d = d[np.abs(d @ up) < POLE_COSINE]
             out.append(d)
         return out
 
@@ -282,9 +298,8 @@ class Detection:
         if np.linalg.norm(side) < 1e-6:
             side = np.array([1.0, 0, 0])
         side /= np.linalg.norm(side)
-        offsets = [(0, 0), (25, 0), (-25, 0), (0, 20), (0, -20), (45, 0), (-45, 0), (0, 35), (0, -35)]
         dirs = []
-        for yaw, pitch in offsets[: self.settings.refine_views]:
+        for yaw, pitch in REFINE_OFFSETS[: self.settings.refine_views]:
             d = rotate(rotate(f, up, yaw), side, pitch)
             dirs.append(d / np.linalg.norm(d))
         return dirs
@@ -294,7 +309,7 @@ class Detection:
         on_region = [b for b in self.boxes if b["vertices"].size and region[b["vertices"]].any()]
         agree_dirs = len({b["view"] for b in on_region if b["kind"] == "sampling"})
         share = len(on_region) / len(self.boxes) if self.boxes else 0.0
-        confidence = min(1.0, agree_dirs / 3.0) * share if region.any() else 0.0
+        confidence = min(1.0, agree_dirs / FULL_AGREEMENT_DIRECTIONS) * share if region.any() else 0.0
         return confidence, on_region, agree_dirs, share
 
     def _finish(self, filtered, info):
@@ -376,7 +391,7 @@ class Detection:
                 break
         # the face region from the sampling views; close-ups (if any) then re-estimate the total
         filtered, info = self._timed_region()
-        if s.head_closeups and self._agreement(filtered > 0)[0] < 2 * s.min_confidence:
+        if s.head_closeups and self._agreement(filtered > 0)[0] < HEAD_CLOSEUP_FACTOR * s.min_confidence:
             # little agreement: the face may be too small in full-body frames (Sydney: 20-50 px
             # at 512²); frame the top of the model, where a head is, from around it
             up = np.asarray(s.up, np.float64)

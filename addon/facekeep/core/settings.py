@@ -65,7 +65,7 @@ class Settings:
                                     open_low=True, label="Ratio", panel=True, cli=False)
     refine: bool = setting(True, "close-up views around the found face, scored again", label="Close-ups",
                            panel=True)
-    refine_views: int = setting(5, "how many close-up views", range=(0, 32))
+    refine_views: int = setting(5, "how many close-up views", range=(0, 9))
     head_closeups: bool = setting(True, "when the sampling views agree little (confidence < 2 x the minimum), "
                                   "frame the top of the model from around it")
     head_fraction: float = setting(0.2, "the head close-ups frame this share of the model's height",
