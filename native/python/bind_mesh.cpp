@@ -70,7 +70,7 @@ weld_tolerance: vertices closer than weld_tolerance x bounding-box diagonal are
             },
              "Connected components of the welded mesh (isolated vertices count as one each).")
         .def("__repr__", [](py::handle self_) {
-                const Mesh& self = live<Mesh>(self_, "Mesh");
+            const Mesh& self = live<Mesh>(self_, "Mesh");
             return "<facekeep.Mesh " + std::to_string(self.vertex_count()) + " vertices, " +
                    std::to_string(self.triangle_count()) + " triangles, " + std::to_string(self.node_count()) +
                    " welded nodes>";
@@ -89,7 +89,7 @@ int[Q, 3], Q >= 1. Also Occluders(mesh) to use a Mesh's own triangles.)doc")
              }),
              py::arg("positions"), py::arg("triangles"))
         .def(py::init([](py::handle mesh_) {
-                const Mesh& mesh = live<Mesh>(mesh_, "mesh");
+                 const Mesh& mesh = live<Mesh>(mesh_, "mesh");
                  py::gil_scoped_release release;
                  return new Occluders(mesh.positions().data(), mesh.vertex_count(), mesh.triangles().data(),
                                       mesh.triangle_count());

@@ -30,16 +30,10 @@ void bind_postprocess(py::module_& m) {
     auto morph = [&m](const char* name, void (*fn)(const Mesh&, const float*, float*, int), const char* doc) {
         m.def(
             name,
-            [fn](py::handle mesh_, py::object scores, int iterations) {
-                const Mesh& mesh = live<Mesh>(mesh_, "mesh");
-                FloatArray s = per_vertex(scores, "scores", mesh);
-                FloatArray out = new_floats(mesh.vertex_count());
-                float* o = out.mutable_data();
-                {
-                    py::gil_scoped_release release;
-                    fn(mesh, s.data(), o, iterations);
-                }
-                return out;
+            [fn](py::handle mesh, py::object scores, int iterations) {
+                return per_vertex_map(mesh, scores, "scores", [&](const Mesh& me, const float* in, float* out) {
+                    fn(me, in, out, iterations);
+                });
             },
             py::arg("mesh"), py::arg("scores"), py::arg("iterations") = 1, doc);
     };
@@ -56,7 +50,7 @@ void bind_postprocess(py::module_& m) {
     m.def(
         "label_groups",
         [](py::handle mesh_, py::object scores) {
-                const Mesh& mesh = live<Mesh>(mesh_, "mesh");
+            const Mesh& mesh = live<Mesh>(mesh_, "mesh");
             FloatArray s = per_vertex(scores, "scores", mesh);
             py::array_t<std::int32_t> labels(static_cast<py::ssize_t>(mesh.vertex_count()));
             std::int32_t* l = labels.mutable_data();
@@ -73,7 +67,7 @@ void bind_postprocess(py::module_& m) {
     m.def(
         "filter_groups",
         [](py::handle mesh_, py::object scores, py::object up, float keep_distance) {
-                const Mesh& mesh = live<Mesh>(mesh_, "mesh");
+            const Mesh& mesh = live<Mesh>(mesh_, "mesh");
             FloatArray s = per_vertex(scores, "scores", mesh);
             Vec3 u = vec3(up, "up");
             FloatArray out = new_floats(mesh.vertex_count());
@@ -125,14 +119,10 @@ height_bias, biased_score) and labels (int32[V]).)doc");
         "Blender vertex groups.");
     m.def(
         "geodesic_dilate",
-        [](py::handle mesh_, py::object values, float radius) {
-                const Mesh& mesh = live<Mesh>(mesh_, "mesh");
-            FloatArray s = per_vertex(values, "values", mesh);
-            FloatArray out = new_floats(mesh.vertex_count());
-            float* o = out.mutable_data();
-            py::gil_scoped_release release;
-            geodesic_dilate(mesh, s.data(), o, radius);
-            return out;
+        [](py::handle mesh, py::object values, float radius) {
+            return per_vertex_map(mesh, values, "values", [&](const Mesh& me, const float* in, float* out) {
+                geodesic_dilate(me, in, out, radius);
+            });
         },
         py::arg("mesh"), py::arg("values"), py::arg("radius"),
         "geodesic_dilate(mesh, values, radius) -> float32[V]\n\nEvery vertex gets max over u of value(u) - "
@@ -140,14 +130,10 @@ height_bias, biased_score) and labels (int32[V]).)doc");
         "units) along the welded mesh edges, the same on coarse and dense meshes. Values above 1 count as 1.");
     m.def(
         "smooth",
-        [](py::handle mesh_, py::object values, int iterations, float factor) {
-                const Mesh& mesh = live<Mesh>(mesh_, "mesh");
-            FloatArray s = per_vertex(values, "values", mesh);
-            FloatArray out = new_floats(mesh.vertex_count());
-            float* o = out.mutable_data();
-            py::gil_scoped_release release;
-            smooth(mesh, s.data(), o, iterations, factor);
-            return out;
+        [](py::handle mesh, py::object values, int iterations, float factor) {
+            return per_vertex_map(mesh, values, "values", [&](const Mesh& me, const float* in, float* out) {
+                smooth(me, in, out, iterations, factor);
+            });
         },
         py::arg("mesh"), py::arg("values"), py::arg("iterations") = 1, py::arg("factor") = 0.5f,
         "smooth(mesh, values, iterations=1, factor=0.5) -> float32[V]\n\nLaplacian smoothing on the welded "

@@ -8,8 +8,8 @@ void bind_scoring(py::module_& m) {
         "score_view",
         [](py::handle mesh_, py::handle occluders_, py::object view, py::object projection, int width,
            int height, py::object rects, py::object scores, float depth_tolerance) {
-                const Mesh& mesh = live<Mesh>(mesh_, "mesh");
-                const Occluders& occluders = live<Occluders>(occluders_, "occluders");
+            const Mesh& mesh = live<Mesh>(mesh_, "mesh");
+            const Occluders& occluders = live<Occluders>(occluders_, "occluders");
             FloatArray v = float_array(view, "view", 4, 4);
             FloatArray p = float_array(projection, "projection", 4, 4);
             py::array r0 = as_numeric(rects, "rects", "fiu");

@@ -147,6 +147,22 @@ inline PyImage image_view(py::handle obj) {
     return img;
 }
 
+// One value per vertex in, one out: the mesh and the values checked, then
+// fn(mesh, in, out) without the GIL; returns the new float32[V].
+template <typename Fn>
+FloatArray per_vertex_map(py::handle mesh_, py::handle values, const char* name, Fn&& fn) {
+    const Mesh& mesh = live<Mesh>(mesh_, "mesh");
+    FloatArray in = per_vertex(values, name, mesh);
+    FloatArray out = new_floats(mesh.vertex_count());
+    const float* i = in.data();
+    float* o = out.mutable_data();
+    {
+        py::gil_scoped_release release;
+        fn(mesh, i, o);
+    }
+    return out;
+}
+
 // one binder per stage family, called by module.cpp
 void bind_mesh(py::module_& m);
 void bind_sampling(py::module_& m);
