@@ -2,9 +2,11 @@
 //
 // Based on: Viola & Jones 2001 (Haar cascades), Liao et al. 2007 (LBP
 // cascades), both as implemented by OpenCV's CascadeClassifier; Henriksson
-// 2015 §3.3 (cascades on rendered views). Data flow: view -> gray 8-bit ->
-// optional down-sampling -> optional equalisation -> for each angle: rotate on
-// an enlarged canvas -> every cascade -> boxes mapped back to input pixels.
+// 2015 §3.3 (cascades on rendered views). Data flow: cascade files checked
+// (CascadeCheck) and loaded once; per image: gray 8-bit -> optional down-sampling
+// -> crop to the non-background part -> optional equalisation (search_image) ->
+// for each angle: rotate on an enlarged canvas (rotated) -> every cascade
+// (run_cascade) -> boxes mapped back to input pixels (input_box).
 #include "facekeep/detector.h"
 
 #include <opencv2/imgproc.hpp>
@@ -303,30 +305,108 @@ std::vector<Box> FaceDetector::detect(const ImageView& image, const std::vector<
     }
 }
 
+namespace {
+
+// The search image: gray, down-sampled to max_side, cropped to the foreground, equalised;
+// scale and offset map its pixels back to the input's.
+struct SearchImage {
+    cv::Mat gray;
+    double scale = 1.0;
+    cv::Point2d offset{0, 0};
+    bool empty = false;
+};
+
+SearchImage search_image(const ImageView& image, const DetectorOptions& options) {
+    SearchImage s;
+    s.gray = to_gray8(image);
+    // down-sample for speed; sizes given by the caller are in input pixels
+    const int longest = std::max(image.width, image.height);
+    if (options.max_side > 0 && longest > options.max_side) {
+        s.scale = static_cast<double>(options.max_side) / longest;
+        cv::resize(s.gray, s.gray, cv::Size(), s.scale, s.scale, cv::INTER_AREA);
+    }
+    // a flat background holds no face: search the character's part only
+    if (options.crop) {
+        cv::Rect fg = foreground(s.gray);
+        if (fg.empty()) {
+            s.empty = true;
+            return s;
+        }
+        s.gray = s.gray(fg).clone();
+        s.offset = cv::Point2d(fg.x, fg.y);
+    }
+    if (options.equalize) cv::equalizeHist(s.gray, s.gray);
+    return s;
+}
+
+// gray rotated by angle on a canvas that holds all of it; `back` maps canvas pixels to gray's
+cv::Mat rotated(const cv::Mat& gray, float angle, cv::Mat& back) {
+    if (angle == 0.0f) {
+        back.release();
+        return gray;
+    }
+    cv::Point2f centre(static_cast<float>(gray.cols) * 0.5f, static_cast<float>(gray.rows) * 0.5f);
+    cv::Mat rot = cv::getRotationMatrix2D(centre, angle, 1.0);
+    cv::Rect2f bbox = cv::RotatedRect(centre, gray.size(), angle).boundingRect2f();
+    rot.at<double>(0, 2) += bbox.width / 2.0 - centre.x;
+    rot.at<double>(1, 2) += bbox.height / 2.0 - centre.y;
+    cv::Mat out;
+    cv::warpAffine(gray, out, rot, cv::Size(static_cast<int>(std::ceil(bbox.width)), static_cast<int>(std::ceil(bbox.height))),
+                   cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
+    cv::invertAffineTransform(rot, back);
+    return out;
+}
+
+// one cascade's rectangles and confidences on one search image
+void run_cascade(cv::CascadeClassifier& cascade, const cv::Mat& search, const DetectorOptions& o, int min_side,
+                 int max_side, std::vector<cv::Rect>& rects, std::vector<float>& conf) {
+    const cv::Size min_sz(min_side, min_side), max_sz(max_side, max_side);
+    if (o.confidence == Confidence::LevelWeight) {
+        std::vector<int> levels;
+        std::vector<double> weights;
+        cascade.detectMultiScale(search, rects, levels, weights, o.scale_factor, o.min_neighbors, 0, min_sz, max_sz,
+                                 true);
+        for (double w : weights) conf.push_back(static_cast<float>(w));
+    } else {
+        std::vector<int> counts;
+        cascade.detectMultiScale(search, rects, counts, o.scale_factor, o.min_neighbors, 0, min_sz, max_sz);
+        for (int n : counts) conf.push_back(o.confidence == Confidence::None ? 1.0f : static_cast<float>(n));
+    }
+}
+
+// a search-image rectangle as a box in input pixels, clipped to the image; false when nothing is left
+bool input_box(const cv::Rect& r, const cv::Mat& back, const SearchImage& s, const ImageView& image, Box& box) {
+    double cx = r.x + r.width * 0.5, cy = r.y + r.height * 0.5;
+    if (!back.empty()) {
+        const double bx = back.at<double>(0, 0) * cx + back.at<double>(0, 1) * cy + back.at<double>(0, 2);
+        const double by = back.at<double>(1, 0) * cx + back.at<double>(1, 1) * cy + back.at<double>(1, 2);
+        cx = bx;
+        cy = by;
+    }
+    cx += s.offset.x;
+    cy += s.offset.y;
+    const double w = r.width / s.scale, h = r.height / s.scale;
+    double x0 = cx / s.scale - w * 0.5, y0 = cy / s.scale - h * 0.5;
+    const double x1 = std::min<double>(x0 + w, image.width), y1 = std::min<double>(y0 + h, image.height);
+    x0 = std::max(0.0, x0);
+    y0 = std::max(0.0, y0);
+    if (x1 <= x0 || y1 <= y0) return false;
+    box.x = static_cast<float>(x0);
+    box.y = static_cast<float>(y0);
+    box.w = static_cast<float>(x1 - x0);
+    box.h = static_cast<float>(y1 - y0);
+    return true;
+}
+
+}  // namespace
+
 std::vector<Box> FaceDetector::detect_unchecked(const ImageView& image, const std::vector<float>& rotations) const {
     for (float a : rotations)
         if (!std::isfinite(a)) detail::fail("rotations holds a non-finite angle (", a, ")");
-    cv::Mat gray = to_gray8(image);
-
-    // down-sample for speed; sizes given by the caller are in input pixels
-    double scale = 1.0;
-    const int longest = std::max(image.width, image.height);
-    if (options_.max_side > 0 && longest > options_.max_side) {
-        scale = static_cast<double>(options_.max_side) / longest;
-        cv::resize(gray, gray, cv::Size(), scale, scale, cv::INTER_AREA);
-    }
-    // a flat background holds no face: search the character's part only
-    cv::Point2d offset(0, 0);
-    if (options_.crop) {
-        cv::Rect fg = foreground(gray);
-        if (fg.empty()) return {};
-        gray = gray(fg).clone();
-        offset = cv::Point2d(fg.x, fg.y);
-    }
-    if (options_.equalize) cv::equalizeHist(gray, gray);
-    const int min_side = static_cast<int>(std::lround(options_.min_size * scale));
-    const int max_side = static_cast<int>(std::lround(options_.max_size * scale));
-
+    const SearchImage s = search_image(image, options_);
+    if (s.empty) return {};
+    const int min_side = static_cast<int>(std::lround(options_.min_size * s.scale));
+    const int max_side = static_cast<int>(std::lround(options_.max_size * s.scale));
     std::vector<float> angles{0.0f};
     for (float a : rotations)
         if (std::fmod(std::fabs(a), 360.0f) != 0.0f) angles.push_back(a);
@@ -334,57 +414,19 @@ std::vector<Box> FaceDetector::detect_unchecked(const ImageView& image, const st
     std::vector<Box> boxes;
     std::lock_guard<std::mutex> lock(impl_->mutex);
     for (float angle : angles) {
-        cv::Mat search = gray;
         cv::Mat back;  // 2x3 affine from search pixels to (scaled) input pixels
-        if (angle != 0.0f) {
-            cv::Point2f centre(static_cast<float>(gray.cols) * 0.5f, static_cast<float>(gray.rows) * 0.5f);
-            cv::Mat rot = cv::getRotationMatrix2D(centre, angle, 1.0);
-            cv::Rect2f bbox = cv::RotatedRect(centre, gray.size(), angle).boundingRect2f();
-            rot.at<double>(0, 2) += bbox.width / 2.0 - centre.x;
-            rot.at<double>(1, 2) += bbox.height / 2.0 - centre.y;
-            cv::warpAffine(gray, search, rot, cv::Size(static_cast<int>(std::ceil(bbox.width)),
-                                                       static_cast<int>(std::ceil(bbox.height))),
-                           cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
-            cv::invertAffineTransform(rot, back);
-        }
+        const cv::Mat search = rotated(s.gray, angle, back);
         for (std::size_t c = 0; c < impl_->cascades.size(); ++c) {
             std::vector<cv::Rect> rects;
             std::vector<float> conf;
-            auto& cascade = impl_->cascades[c];
-            const cv::Size min_sz(min_side, min_side), max_sz(max_side, max_side);
-            if (options_.confidence == Confidence::LevelWeight) {
-                std::vector<int> levels;
-                std::vector<double> weights;
-                cascade.detectMultiScale(search, rects, levels, weights, options_.scale_factor,
-                                         options_.min_neighbors, 0, min_sz, max_sz, true);
-                for (double w : weights) conf.push_back(static_cast<float>(w));
-            } else {
-                std::vector<int> counts;
-                cascade.detectMultiScale(search, rects, counts, options_.scale_factor, options_.min_neighbors, 0,
-                                         min_sz, max_sz);
-                for (int n : counts)
-                    conf.push_back(options_.confidence == Confidence::None ? 1.0f : static_cast<float>(n));
-            }
+            run_cascade(impl_->cascades[c], search, options_, min_side, max_side, rects, conf);
             for (std::size_t i = 0; i < rects.size(); ++i) {
-                double cx = rects[i].x + rects[i].width * 0.5, cy = rects[i].y + rects[i].height * 0.5;
-                if (!back.empty()) {
-                    double bx = back.at<double>(0, 0) * cx + back.at<double>(0, 1) * cy + back.at<double>(0, 2);
-                    double by = back.at<double>(1, 0) * cx + back.at<double>(1, 1) * cy + back.at<double>(1, 2);
-                    cx = bx;
-                    cy = by;
-                }
-                cx += offset.x;
-                cy += offset.y;
-                // back to input pixels, then clip to the image
-                double w = rects[i].width / scale, h = rects[i].height / scale;
-                double x0 = cx / scale - w * 0.5, y0 = cy / scale - h * 0.5;
-                double x1 = std::min<double>(x0 + w, image.width), y1 = std::min<double>(y0 + h, image.height);
-                x0 = std::max(0.0, x0);
-                y0 = std::max(0.0, y0);
-                if (x1 <= x0 || y1 <= y0) continue;
-                float cf = i < conf.size() ? conf[i] : 1.0f;
-                boxes.push_back({static_cast<float>(x0), static_cast<float>(y0), static_cast<float>(x1 - x0),
-                                 static_cast<float>(y1 - y0), cf, static_cast<int>(c), angle});
+                Box box{};
+                if (!input_box(rects[i], back, s, image, box)) continue;
+                box.confidence = i < conf.size() ? conf[i] : 1.0f;
+                box.cascade = static_cast<int>(c);
+                box.angle = angle;
+                boxes.push_back(box);
             }
         }
     }

@@ -42,11 +42,9 @@ bool invert4(const float m[16], double out[16]) {
     return true;
 }
 
-}  // namespace
-
-std::size_t score_view(const Mesh& mesh, const Occluders& occluders, const float view[16],
-                       const float projection[16], int width, int height, const float* rects,
-                       std::size_t rect_count, int rect_columns, float* scores, float depth_tolerance) {
+void check_arguments(const Mesh& mesh, const float view[16], const float projection[16], int width, int height,
+                     const float* rects, std::size_t rect_count, int rect_columns, const float* scores,
+                     float depth_tolerance) {
     using detail::fail;
     detail::require_finite("view", view, 16, 4);
     detail::require_finite("projection", projection, 16, 4);
@@ -56,12 +54,32 @@ std::size_t score_view(const Mesh& mesh, const Occluders& occluders, const float
     if (std::isnan(depth_tolerance)) fail("depth_tolerance is NaN");
     // the scores are accumulated in place: a NaN (or inf) there would spread through every stage after
     detail::require_finite("scores", scores, mesh.vertex_count(), 1);
-    double view_inv[16], proj_inv[16];
-    if (!invert4(view, view_inv)) fail("view is singular: it must be an invertible world -> camera matrix");
-    if (!invert4(projection, proj_inv)) fail("projection is singular");
-    const float tol = depth_tolerance < 0.0f ? 1e-3f * mesh.diagonal() : depth_tolerance;
+}
 
-    // boxes -> circles inscribed in the clipped boxes
+struct Camera {
+    const float* view;    // world -> camera, row-major
+    double view_inv[16];  // camera -> world
+    bool ortho;
+    double position[3];   // perspective: where every ray starts
+};
+
+Camera camera_from(const float view[16], const float projection[16]) {
+    using detail::fail;
+    Camera cam{view, {}, projection[12] == 0.0f && projection[13] == 0.0f && projection[14] == 0.0f, {}};
+    double proj_inv[16];
+    if (!invert4(view, cam.view_inv)) fail("view is singular: it must be an invertible world -> camera matrix");
+    if (!invert4(projection, proj_inv)) fail("projection is singular");
+    for (int a = 0; a < 3; ++a) cam.position[a] = cam.view_inv[4 * a + 3] / cam.view_inv[15];
+    for (double c : cam.position)  // rays start there (or on the camera plane): Embree needs them representable
+        if (!(std::fabs(c) <= 1e17))
+            fail("view puts the camera at (", cam.position[0], ", ", cam.position[1], ", ", cam.position[2],
+                 "), outside -1e17..1e17");
+    return cam;
+}
+
+// boxes -> circles inscribed in the boxes clipped to the image (empty boxes and weights <= 0 dropped)
+std::vector<Circle> inscribed_circles(const float* rects, std::size_t rect_count, int rect_columns, int width,
+                                      int height) {
     std::vector<Circle> circles;
     for (std::size_t i = 0; i < rect_count; ++i) {
         const float* r = rects + i * rect_columns;
@@ -72,20 +90,16 @@ std::size_t score_view(const Mesh& mesh, const Occluders& occluders, const float
         if (x1 <= x0 || y1 <= y0 || weight <= 0.0f) continue;
         circles.push_back({0.5f * (x0 + x1), 0.5f * (y0 + y1), 0.5f * std::min(x1 - x0, y1 - y0), weight});
     }
-    if (circles.empty()) return 0;
+    return circles;
+}
 
-    const std::size_t n = mesh.vertex_count();
+// every vertex -> clip space -> pixel -> the summed radial gain of the circles it falls in
+std::vector<float> projected_gains(const Mesh& mesh, const float view[16], const float projection[16], int width,
+                                   int height, const std::vector<Circle>& circles) {
     const float* p = mesh.positions().data();
-    const bool ortho = projection[12] == 0.0f && projection[13] == 0.0f && projection[14] == 0.0f;
-    const double cam[3] = {view_inv[3] / view_inv[15], view_inv[7] / view_inv[15], view_inv[11] / view_inv[15]};
-    for (double c : cam)  // rays start there (or on the camera plane): Embree needs them representable
-        if (!(std::fabs(c) <= 1e17))
-            fail("view puts the camera at (", cam[0], ", ", cam[1], ", ", cam[2], "), outside -1e17..1e17");
-
-    // project every vertex; keep those that fall in a circle
     const float fw = static_cast<float>(width), fh = static_cast<float>(height);
-    std::vector<float> gain(n, 0.0f);
-    const long long nn = static_cast<long long>(n);
+    std::vector<float> gain(mesh.vertex_count(), 0.0f);
+    const long long nn = static_cast<long long>(mesh.vertex_count());
 #pragma omp parallel for schedule(static)
     for (long long v = 0; v < nn; ++v) {
         const float x = p[3 * v], y = p[3 * v + 1], z = p[3 * v + 2];
@@ -107,12 +121,18 @@ std::size_t score_view(const Mesh& mesh, const Occluders& occluders, const float
         }
         gain[v] = g;
     }
+    return gain;
+}
 
+// segments from the camera to each vertex with gain, tested in packets; the visible ones add
+// their gain to scores. Returns how many did.
+std::size_t accumulate_visible(const Mesh& mesh, const Occluders& occluders, const Camera& cam,
+                               const std::vector<float>& gain, float tol, float* scores) {
+    const float* p = mesh.positions().data();
+    const float* view = cam.view;
     std::vector<std::uint32_t> candidates;
-    for (std::size_t v = 0; v < n; ++v)
+    for (std::size_t v = 0; v < gain.size(); ++v)
         if (gain[v] > 0.0f) candidates.push_back(static_cast<std::uint32_t>(v));
-
-    // segments from the camera to each candidate, tested in packets
     const long long m = static_cast<long long>(candidates.size());
     constexpr long long kChunk = 256;
     std::size_t gained = 0;
@@ -125,15 +145,14 @@ std::size_t score_view(const Mesh& mesh, const Occluders& occluders, const float
             const std::uint32_t v = candidates[begin + k];
             const double x = p[3 * v], y = p[3 * v + 1], z = p[3 * v + 2];
             double o[3];
-            if (ortho) {
+            if (cam.ortho) {
                 // the point on the camera plane (camera z = 0) straight behind the vertex
                 double cx = view[0] * x + view[1] * y + view[2] * z + view[3];
                 double cy = view[4] * x + view[5] * y + view[6] * z + view[7];
-                for (int a = 0; a < 3; ++a) o[a] = view_inv[4 * a] * cx + view_inv[4 * a + 1] * cy + view_inv[4 * a + 3];
+                for (int a = 0; a < 3; ++a)
+                    o[a] = cam.view_inv[4 * a] * cx + cam.view_inv[4 * a + 1] * cy + cam.view_inv[4 * a + 3];
             } else {
-                o[0] = cam[0];
-                o[1] = cam[1];
-                o[2] = cam[2];
+                for (int a = 0; a < 3; ++a) o[a] = cam.position[a];
             }
             const double d[3] = {x - o[0], y - o[1], z - o[2]};
             const double dist = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
@@ -153,6 +172,20 @@ std::size_t score_view(const Mesh& mesh, const Occluders& occluders, const float
         }
     }
     return gained;
+}
+
+}  // namespace
+
+std::size_t score_view(const Mesh& mesh, const Occluders& occluders, const float view[16],
+                       const float projection[16], int width, int height, const float* rects,
+                       std::size_t rect_count, int rect_columns, float* scores, float depth_tolerance) {
+    check_arguments(mesh, view, projection, width, height, rects, rect_count, rect_columns, scores, depth_tolerance);
+    const Camera cam = camera_from(view, projection);
+    const float tol = depth_tolerance < 0.0f ? 1e-3f * mesh.diagonal() : depth_tolerance;
+    const std::vector<Circle> circles = inscribed_circles(rects, rect_count, rect_columns, width, height);
+    if (circles.empty()) return 0;
+    const std::vector<float> gain = projected_gains(mesh, view, projection, width, height, circles);
+    return accumulate_visible(mesh, occluders, cam, gain, tol, scores);
 }
 
 }  // namespace facekeep
