@@ -4,29 +4,18 @@ import pytest
 from conftest import grid
 
 
-def test_grid_one_ring(fk):
-    pos, tris = grid(2, 1, 0, 2, 0, 1, 0)
-    m = fk.Mesh(pos, tris)
-    assert m.vertex_count == 6 and m.triangle_count == 4 and m.node_count == 6
-    assert m.neighbors(4).tolist() == [0, 1, 3, 5]
-    assert m.neighbors(2).tolist() == [1, 5]
-    np.testing.assert_array_equal(m.bounds(), [[0, 0, 0], [2, 1, 0]])
-    assert m.component_count() == 1
+def test_binding_contract(fk):
+    """What the binding adds to the C++ Mesh (tests/native/test_mesh.cpp owns the welding and
+    one-ring cases): int32 arrays out, bounds as [2, 3], IndexError for a vertex out of range."""
+    pos = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 0], [1, 1, 0]], np.float32)
+    m = fk.Mesh(pos, np.array([[4, 1, 5], [0, 2, 3]], np.int64))
+    assert m.neighbors(1).dtype == np.int32 and m.neighbors(1).tolist() == [0, 2]
+    assert m.weld_map.dtype == np.int32 and m.weld_map.shape == (6,) and m.weld_map[4] == m.weld_map[0]
+    assert m.bounds().dtype == np.float32 and m.bounds().shape == (2, 3)
     with pytest.raises(IndexError):
         m.neighbors(6)
-
-
-def test_seam_is_welded_scores_stay_per_vertex(fk):
-    # quad split on its diagonal; the second triangle has its own copies of 0 and 2
-    pos = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 0], [1, 1, 0]], np.float32)
-    tris = np.array([[4, 1, 5], [0, 2, 3]], np.int64)
-    m = fk.Mesh(pos, tris)
-    assert m.vertex_count == 6 and m.node_count == 4
-    assert m.weld_map[4] == m.weld_map[0] and m.weld_map[5] == m.weld_map[2]
-    assert m.neighbors(1).tolist() == [0, 2]
-    assert m.component_count() == 1
-    unwelded = fk.Mesh(pos, tris, weld_tolerance=0.0)
-    assert unwelded.node_count == 4  # identical positions weld even at tolerance 0
+    with pytest.raises(IndexError):
+        m.neighbors(-1)
 
 
 def test_float64_and_uint32_inputs_are_accepted(fk):

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from conftest import grid, look_at, ortho, perspective
+from conftest import grid, look_at, ortho
 
 # 5 x 5 vertices on z = 0 over [-1, 1]^2, index = row * 5 + col (row 0 at y = -1), seen
 # by an orthographic camera from z = 5 over [-2, 2]^2 on 100 x 100 pixels:
@@ -20,36 +20,19 @@ def scene(fk):
     return fk.Mesh(pos, tris), fk.Occluders(pos, tris), pos, tris
 
 
-def test_radial_gain(fk, scene):
+def test_binding_contract(fk, scene):
+    """What the binding adds to the C++ stage (tests/native/test_scoring.cpp owns the numbers):
+    lists and (R, 5) arrays of any real dtype are boxes, the scores array is accumulated in
+    place (not copied), the return value counts the vertices that gained."""
     mesh, occ, _, _ = scene
     scores = np.zeros(mesh.vertex_count, np.float32)
-    n = fk.score_view(mesh, occ, VIEW, PROJ, 100, 100, np.array([[25, 25, 50, 50]]), scores)
-    assert n == 9
-    assert scores[at(0, 0)] == pytest.approx(1.0)
-    assert scores[at(0.5, 0)] == pytest.approx(0.5)
-    assert scores[at(0.5, 0.5)] == pytest.approx(1 - np.sqrt(0.5), abs=1e-6)
-    assert scores[at(1, 0)] == 0
-    fk.score_view(mesh, occ, VIEW, PROJ, 100, 100, np.array([[25, 25, 50, 50, 2.0]]), scores)
-    assert scores[at(0, 0)] == pytest.approx(3.0)
-
-
-def test_occluded_vertices_do_not_gain(fk, scene):
-    mesh, _, pos, tris = scene
-    bpos, btris = grid(1, 1, 0.25, 2, -2, 2, 1)  # a blocker over x >= 0.25 at z = 1
-    occ = fk.Occluders(np.vstack([pos, bpos]), np.vstack([tris, btris + len(pos)]))
-    scores = np.zeros(mesh.vertex_count, np.float32)
-    assert fk.score_view(mesh, occ, VIEW, PROJ, 100, 100, [[25, 25, 50, 50]], scores) == 6
-    assert scores[at(0.5, 0)] == 0 and scores[at(-0.5, 0)] == pytest.approx(0.5)
-
-
-def test_perspective_and_top_left_origin(fk, scene):
-    mesh, occ, pos, _ = scene
-    proj = perspective(90, 0.1, 100)
-    scores = np.zeros(mesh.vertex_count, np.float32)
-    # box centred on the vertex (0, 1): pixel (50, 50 - 50 * 1/5) = (50, 40)
-    fk.score_view(mesh, occ, VIEW, proj, 100, 100, [[45, 35, 10, 10]], scores)
-    assert scores.argmax() == at(0, 1) and scores.max() == pytest.approx(1.0, abs=1e-5)
-    assert scores[at(0, -1)] == 0
+    alias = scores
+    n = fk.score_view(mesh, occ, VIEW, PROJ, 100, 100, [[25, 25, 50, 50]], scores)
+    assert n == int((scores > 0).sum()) and scores is alias and scores[at(0, 0)] == pytest.approx(1.0)
+    before = scores.copy()
+    fk.score_view(mesh, occ, VIEW.astype(np.float64), PROJ, 100, 100, np.array([[25, 25, 50, 50, 2]], np.int32),
+                  scores)
+    assert scores[at(0, 0)] == pytest.approx(before[at(0, 0)] + 2.0)
 
 
 def test_empty_and_outside_boxes(fk, scene):
