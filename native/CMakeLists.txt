@@ -1,4 +1,4 @@
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc objdetect)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc objdetect dnn)
 find_package(embree 3 REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(Threads REQUIRED)
@@ -13,6 +13,7 @@ add_library(facekeep_core STATIC
   src/occluders.cpp
   src/sampling.cpp
   src/detector.cpp
+  src/blazeface.cpp
   src/scoring.cpp
   src/morphology.cpp
   src/groups.cpp

@@ -35,6 +35,7 @@ class Detections:
     boxes: NDArray[np.float32]    # [R, 5] x, y, w, h, confidence
     cascade: NDArray[np.int32]    # [R] index into FaceDetector.cascade_files
     angle: NDArray[np.float32]    # [R] in-plane rotation, degrees
+    landmarks: NDArray[np.float32]  # [R, 6, 2] eyes (subject's right, left), nose tip, mouth, ears; NaN for cascades
     def __len__(self) -> int: ...
 
 class FaceDetector:
@@ -43,6 +44,12 @@ class FaceDetector:
                  confidence: str = "neighbors", crop: bool = True) -> None: ...
     cascade_files: List[str]
     def detect(self, image: ArrayLike, rotations: Optional[ArrayLike] = None) -> Detections: ...
+
+class BlazeFace:
+    def __init__(self, model_file: str, score_threshold: float = 0.5, iou_threshold: float = 0.3) -> None: ...
+    input_size: int
+    model_file: str
+    def detect(self, image: ArrayLike) -> Detections: ...
 
 def score_view(mesh: Mesh, occluders: Occluders, view: ArrayLike, projection: ArrayLike, width: int, height: int,
                rects: ArrayLike, scores: NDArray[np.float32], depth_tolerance: float = -1.0) -> int: ...

@@ -6,6 +6,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -98,7 +99,10 @@ inline FloatArray per_vertex(py::handle obj, const char* name, const Mesh& mesh)
 // (its C++ object does not exist: using it read freed or foreign memory).
 template <typename T>
 const T& live(py::handle obj, const char* name) {
-    const char* type = std::is_same_v<T, Mesh> ? "Mesh" : std::is_same_v<T, Occluders> ? "Occluders" : "FaceDetector";
+    const char* type = std::is_same_v<T, Mesh>                ? "Mesh"
+                       : std::is_same_v<T, Occluders>         ? "Occluders"
+                       : std::is_same_v<T, BlazeFaceDetector> ? "BlazeFace"
+                                                              : "FaceDetector";
     const std::string what = std::string(name) == type ? std::string("this ") + type
                                                          : std::string(name) + (type[0] == 'O' ? " (an " : " (a ") + type + ")";
     if (!py::isinstance<T>(obj)) throw py::type_error(std::string(name) + " must be a facekeep " + type);

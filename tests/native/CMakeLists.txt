@@ -7,11 +7,13 @@ add_executable(facekeep_tests
   test_morphology.cpp
   test_groups.cpp
   test_weights.cpp
-  test_detector.cpp)
+  test_detector.cpp
+  test_blazeface.cpp)
 find_package(OpenCV 4 REQUIRED COMPONENTS imgcodecs)
 target_link_libraries(facekeep_tests PRIVATE facekeep_core opencv_imgcodecs GTest::gtest GTest::gtest_main)
 target_compile_definitions(facekeep_tests PRIVATE
   FACEKEEP_FIXTURES="${PROJECT_SOURCE_DIR}/tests/fixtures"
-  FACEKEEP_CASCADES="/usr/share/opencv4")
+  FACEKEEP_CASCADES="/usr/share/opencv4"
+  FACEKEEP_MODELS="${PROJECT_SOURCE_DIR}/addon/facekeep/models")
 include(GoogleTest)
 gtest_discover_tests(facekeep_tests)

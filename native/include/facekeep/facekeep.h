@@ -1,6 +1,7 @@
 // FaceKeep native core: every stage of the face-weight pipeline.
 #pragma once
 
+#include "facekeep/blazeface.h"
 #include "facekeep/detector.h"
 #include "facekeep/groups.h"
 #include "facekeep/mesh.h"
