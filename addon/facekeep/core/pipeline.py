@@ -24,6 +24,7 @@ import typing
 
 import numpy as np
 
+from .detectors import LANDMARKS, Sources
 from .errors import FaceKeepError
 
 
@@ -70,7 +71,7 @@ class Metrics:
     agreeing_sampling_views: int
     boxes_on_face: int
     box_share_on_face: float
-    cascades_agreeing: list      # file names of the cascades with boxes on the face
+    sources_agreeing: list       # names of the detectors (cascade files, blazeface) with boxes on the face
     passes_agreeing: list
     biased_max_score: float      # thesis §3.6.3
     group_count: int
@@ -80,6 +81,9 @@ class Metrics:
     vertices: int
     outlier_vertices: int        # stray vertices far outside the model (ignored)
     warnings: list
+    landmarks: dict              # name -> {position [x, y, z], vertex, views}: BlazeFace's, on the face
+    landmark_views: int          # directions whose landmarks landed on the face region
+    face_direction: list         # unit vector the face looks along (from the eyes and mouth), or []
 
     def to_dict(self):
         return dataclasses.asdict(self)
@@ -134,6 +138,16 @@ FULL_AGREEMENT_DIRECTIONS = 3
 # of the issue-4 samples only Sydney (0.10) and Mr. Fixit (0.17) were below 0.5, every other
 # one was at least 0.63.
 HEAD_CLOSEUP_FACTOR = 2.0
+# A landmark is projected onto the visible vertex nearest to it, searched within this fraction
+# of its box's width (BlazeFace's box spans brow to chin): wide enough that a coarse game mesh
+# (the victim: 1,982 triangles) has a vertex there, small against the eye distance (~0.35).
+LANDMARK_RADIUS = 0.1
+# A face needs boxes from at least this many distinct directions: one box, or boxes from one
+# direction only (a frontal view gives 3-4 from cascades x passes), never make a face.
+MIN_AGREEING_DIRECTIONS = 2
+# The landmarks whose agreement decides whether a CNN box counts (core.detectors.LANDMARKS order):
+# the eyes, the nose tip and the mouth; the ears are often hidden.
+CORE_LANDMARKS = (0, 1, 2, 3)
 # Occluders (other scene objects) may be larger than the character (a floor), but none that
 # lies a hundred character sizes away can hide any of it: their coordinates are clamped there.
 OCCLUDER_REACH = 100.0
@@ -188,7 +202,6 @@ class Detection:
                  detector=None):
         self.settings = settings.validate()
         self.fk = native or load_native()
-        self.cascade_paths = settings.cascade_paths()
         self.timings = {k: 0.0 for k in ("prepare", "render", "detect", "score", "postprocess")}
         t = time.perf_counter()
         positions = np.ascontiguousarray(positions, np.float32)
@@ -219,12 +232,14 @@ class Detection:
                 occ = np.clip(np.asarray(occ_positions, np.float64), lo - reach, hi + reach)
                 self.occluders = self.fk.Occluders(np.ascontiguousarray(occ, np.float32),
                                                    np.ascontiguousarray(occ_triangles))
-            self.detector = detector or self.fk.FaceDetector(self.cascade_paths)
+            self.detector = detector or Sources(self.fk, settings)
         except ValueError as exc:
             raise FaceKeepError(str(exc)) from exc
         self.positions = positions
         self.scores = np.zeros(len(positions), np.float32)
-        self.boxes = []      # per box: dict(view, pass, cascade, confidence, vertices)
+        self.source_names = getattr(self.detector, "names", None) or ["detector"]
+        self.boxes = []      # per box: dict(view, pass, cascade (source index), confidence, vertices)
+        self.landmarks = []  # per projected landmark: dict(view, kind, vertex, box)
         self.views = []      # per rendered direction: dict(direction, kind, boxes)
         self.renders = 0
         self.result = None
@@ -261,17 +276,104 @@ class Detection:
             self.timings["detect"] += time.perf_counter() - t
             t = time.perf_counter()
             h, w = rv.image.shape[:2]
-            for box, cascade in zip(found.boxes, found.cascade):
+            marks = getattr(found, "landmarks", None)
+            for i, (box, cascade) in enumerate(zip(found.boxes, found.cascade)):
                 gain = np.zeros_like(self.scores)
                 # each box on its own, so that confidence can ask where every box landed
                 self.fk.score_view(self.mesh, self.occluders, rv.view, rv.projection, w, h,
                                    box[None, :4], gain)
                 hit = np.flatnonzero(gain)
-                self.scores += gain
                 self.boxes.append({"view": len(self.views) - 1, "pass": pass_name, "kind": kind,
-                                   "cascade": int(cascade), "neighbors": float(box[4]), "vertices": hit})
+                                   "cascade": int(cascade), "neighbors": float(box[4]), "vertices": hit,
+                                   "gains": gain[hit], "marks": {},
+                                   "has_landmarks": marks is not None and bool(np.isfinite(marks[i]).all())})
                 record["boxes"] += 1
+                if marks is not None and np.isfinite(marks[i]).all():
+                    self._project_landmarks(rv, w, h, box, marks[i], len(self.boxes) - 1)
             self.timings["score"] += time.perf_counter() - t
+
+    def _project_landmarks(self, rv, w, h, box, points, box_index):
+        """Each landmark onto the visible vertex nearest to it: the argmax of score_view's
+        radial gain in a small circle around the point (the same Embree visibility test as
+        the boxes). A landmark with no visible vertex near it (an ear seen from the front,
+        hidden by the head) is left out."""
+        r = max(LANDMARK_RADIUS * float(box[2]), 1.0)
+        for kind, (x, y) in enumerate(points):
+            gain = np.zeros_like(self.scores)
+            self.fk.score_view(self.mesh, self.occluders, rv.view, rv.projection, w, h,
+                               np.array([[x - r, y - r, 2 * r, 2 * r]], np.float32), gain)
+            if gain.any():
+                vertex = int(np.argmax(gain))
+                self.boxes[box_index]["marks"][kind] = vertex
+                self.landmarks.append({"view": self.boxes[box_index]["view"], "kind": kind,
+                                       "vertex": vertex, "box": box_index})
+
+    def _landmark_centre(self, box):
+        """Mean 3D position of a box's projected eyes, nose tip and mouth (those that found a
+        visible vertex), and its eye distance (0 when an eye is missing: a profile); None
+        without any."""
+        found = [box["marks"][k] for k in CORE_LANDMARKS if k in box["marks"]]
+        if not found:
+            return None
+        pts = self.positions[found].astype(np.float64)
+        eyes = [box["marks"].get(k) for k in CORE_LANDMARKS[:2]]
+        d = float(np.linalg.norm(self.positions[eyes[0]] - self.positions[eyes[1]])) if None not in eyes else 0.0
+        return pts.mean(axis=0), d
+
+    def accepted_boxes(self):
+        """The boxes that score. A box with landmarks counts only when its eyes, nose and mouth
+        land where those of the best-supported box do, within the face's eye distance (the
+        median over the boxes that see both eyes): BlazeFace fires on the back of a head, whose
+        'eyes' then land on the back of the head. Boxes without landmarks (the cascades) all
+        count, as in the thesis."""
+        centres = {i: self._landmark_centre(b) for i, b in enumerate(self.boxes) if b["has_landmarks"]}
+        reject = {i for i, c in centres.items() if c is None}
+        centres = {i: c for i, c in centres.items() if c is not None}
+        eye_distances = [d for _, d in centres.values() if d > 0]
+        if centres and eye_distances:
+            scale = float(np.median(eye_distances))
+
+            def support(i):
+                return sum(self.boxes[j]["neighbors"] for j, (cj, _) in centres.items()
+                           if np.linalg.norm(cj - centres[i][0]) < scale)
+            best = centres[max(centres, key=support)][0]
+            reject |= {j for j, (cj, _) in centres.items() if np.linalg.norm(cj - best) >= scale}
+        elif centres:  # no box saw both eyes: no scale to agree on, no face from the CNN
+            reject |= set(centres)
+        return [b for i, b in enumerate(self.boxes) if i not in reject]
+
+    def face_direction(self, boxes):
+        """Where the face looks: the score-weighted mean normal of the eyes-mouth triangles of
+        the boxes that see both eyes and the mouth, each turned toward its camera; None
+        without such a box (the cascades give no landmarks)."""
+        acc = np.zeros(3)
+        for b in boxes:
+            k = [b["marks"].get(i) for i in (0, 1, 3)]  # right eye, left eye, mouth
+            if None in k or len(set(k)) < 3:
+                continue
+            re, le, mo = self.positions[k].astype(np.float64)
+            n = np.cross(le - re, mo - re)
+            if np.linalg.norm(n) == 0:
+                continue
+            n /= np.linalg.norm(n)
+            view = np.asarray(self.views[b["view"]]["direction"], np.float64)
+            acc += b["neighbors"] * (n if n @ view >= 0 else -n)
+        norm = np.linalg.norm(acc)
+        return acc / norm if norm > 0 else None
+
+    def current_scores(self):
+        """The accepted boxes' gains; once the landmarks say where the face looks, each box
+        counts with the cosine between its view and that direction (none from behind): a
+        profile view's box spans ear and cheek, not the face."""
+        boxes = self.accepted_boxes()
+        facing = self.face_direction(boxes)
+        scores = np.zeros(len(self.positions), np.float32)
+        for b in boxes:
+            weight = 1.0
+            if facing is not None:
+                weight = max(0.0, float(np.asarray(self.views[b["view"]]["direction"]) @ facing))
+            scores[b["vertices"]] += np.float32(weight) * b["gains"]
+        return scores
 
     def hit_views(self, kind="sampling"):
         return sum(1 for v in self.views if v["kind"] == kind and v["boxes"] > 0)
@@ -280,6 +382,7 @@ class Detection:
 
     def _region(self):
         s, fk = self.settings, self.fk
+        self.scores = self.current_scores()
         closed = fk.close(self.mesh, self.scores, iterations=s.close_iterations)
         filtered, info = fk.filter_groups(self.mesh, closed, up=s.up, keep_distance=s.keep_distance)
         return filtered, info
@@ -288,10 +391,10 @@ class Detection:
         """Close-up directions around the mean direction of the views that boxed the region."""
         up = np.asarray(self.settings.up, float)
         acc = np.zeros(3)
-        for b in self.boxes:
+        for b in self.accepted_boxes():
             if b["vertices"].size and region[b["vertices"]].any():
                 acc += np.asarray(self.views[b["view"]]["direction"])
-        if not acc.any():
+        if np.linalg.norm(acc) < 1e-6:
             return []
         f = acc / np.linalg.norm(acc)
         side = np.cross(up, f)
@@ -306,11 +409,38 @@ class Detection:
 
     def _agreement(self, region):
         """Confidence from agreement: which boxes and directions put score on the region."""
-        on_region = [b for b in self.boxes if b["vertices"].size and region[b["vertices"]].any()]
+        on_region = [b for b in self.accepted_boxes() if b["vertices"].size and region[b["vertices"]].any()]
         agree_dirs = len({b["view"] for b in on_region if b["kind"] == "sampling"})
         share = len(on_region) / len(self.boxes) if self.boxes else 0.0
         confidence = min(1.0, agree_dirs / FULL_AGREEMENT_DIRECTIONS) * share if region.any() else 0.0
         return confidence, on_region, agree_dirs, share
+
+    def _landmarks_3d(self, on_region):
+        """Landmarks of the boxes on the face: per kind the vertex nearest the median of its
+        votes over all views, how many views voted, and the direction the face looks."""
+        on = {id(b) for b in on_region}
+        votes = [m for m in self.landmarks if id(self.boxes[m["box"]]) in on]
+        out = {}
+        for kind, name in enumerate(LANDMARKS):
+            vs = [m["vertex"] for m in votes if m["kind"] == kind]
+            if not vs:
+                continue
+            pts = self.positions[vs].astype(np.float64)
+            med = np.median(pts, axis=0)
+            nearest = vs[int(np.argmin(np.linalg.norm(pts - med, axis=1)))]
+            out[name] = {"position": [round(float(x), 6) for x in self.positions[nearest]], "vertex": int(nearest),
+                         "views": len({m["view"] for m in votes if m["kind"] == kind})}
+        direction = []
+        if all(k in out for k in ("right_eye", "left_eye", "mouth")):
+            re, le, mo = (np.asarray(out[k]["position"], np.float64) for k in ("right_eye", "left_eye", "mouth"))
+            n = np.cross(le - re, mo - re)  # the normal of the eyes-mouth triangle, turned toward the cameras
+            seen = np.sum([self.views[self.boxes[m["box"]]["view"]]["direction"] for m in votes], axis=0)
+            if np.linalg.norm(n) > 0:
+                n /= np.linalg.norm(n)
+                if np.dot(n, seen) < 0:
+                    n = -n
+                direction = [round(float(x), 4) for x in n]
+        return {"landmarks": out, "landmark_views": len({m["view"] for m in votes}), "face_direction": direction}
 
     def _finish(self, filtered, info):
         s, fk = self.settings, self.fk
@@ -320,7 +450,7 @@ class Detection:
 
         confidence, on_region, agree_dirs, share = self._agreement(region)
         agree_all = len({b["view"] for b in on_region})
-        cascades_agreeing = sorted({b["cascade"] for b in on_region})
+        sources_agreeing = sorted({b["cascade"] for b in on_region})
         passes_agreeing = sorted({b["pass"] for b in on_region})
 
         metrics = Metrics(
@@ -335,7 +465,8 @@ class Detection:
             agreeing_sampling_views=agree_dirs,
             boxes_on_face=len(on_region),
             box_share_on_face=round(float(share), 4),
-            cascades_agreeing=[self.cascade_paths[c].rsplit("/", 1)[-1] for c in cascades_agreeing],
+            sources_agreeing=[self.source_names[c] if c < len(self.source_names) else str(c)
+                              for c in sources_agreeing],
             passes_agreeing=passes_agreeing,
             biased_max_score=round(float(info.biased_max_score), 4),
             group_count=int(info.group_count),
@@ -344,13 +475,18 @@ class Detection:
             important_vertices=int((weights >= 0.5).sum()),
             vertices=int(len(weights)),
             outlier_vertices=int(self.outliers.sum()),
-            warnings=list(self.warnings)
+            warnings=list(self.warnings),
+            **self._landmarks_3d(on_region)
         )
         status = "ok"
         message = (f"face found: {metrics.face_vertices} vertices, confidence {confidence:.2f}, "
                    f"{len(self.boxes)} boxes in {metrics.views} views")
         if not self.boxes:
             status, message = "no_face", "no face was detected in any view"
+        elif agree_dirs < MIN_AGREEING_DIRECTIONS:
+            status = "no_face"
+            message = (f"no reliable face: boxes from only {agree_dirs} direction(s) agree, "
+                       f"{MIN_AGREEING_DIRECTIONS} are needed ({len(self.boxes)} boxes)")
         elif not region.any() or confidence < s.min_confidence:
             status = "no_face"
             message = (f"no reliable face: confidence {confidence:.2f} is below {s.min_confidence:.2f} "

@@ -18,6 +18,8 @@ DEFAULT_CASCADES = ("haarcascades/haarcascade_frontalface_alt2.xml",
 ENGINES = ("WORKBENCH", "EEVEE", "CYCLES")
 PASSES = ("realistic", "shading", "occlusion")
 SAMPLINGS = ("DYNAMIC", "FIXED")
+DETECTORS = ("CASCADES", "CNN", "BOTH")
+CNN_MODELS = ("BACK", "FRONT")
 UP_AXES = {"X": (1, 0, 0), "Y": (0, 1, 0), "Z": (0, 0, 1), "-X": (-1, 0, 0), "-Y": (0, -1, 0), "-Z": (0, 0, -1)}
 
 
@@ -46,6 +48,11 @@ class Settings:
     max_level: int = setting(2, "DYNAMIC sampling: last geosphere level (0: 4 views, 1: +12, 2: +48, 3: +192)",
                              range=(0, 4), label="Max Level", panel=True)
     resolution: int = setting(512, "square renders, pixels", range=(64, 4096), label="Resolution", panel=True)
+    detector: str = setting("CASCADES", "CASCADES: OpenCV's Haar/LBP cascades (the thesis); CNN: MediaPipe's "
+                            "BlazeFace, with landmarks; BOTH: every box of both", choices=DETECTORS,
+                            label="Detector", panel=True)
+    cnn_model: str = setting("BACK", "BlazeFace model: BACK (256 px input, smaller faces) or FRONT (128 px)",
+                             choices=CNN_MODELS)
     cascades: tuple = setting(DEFAULT_CASCADES, "cascade files, relative to the cascade folder or absolute")
     cascade_dir: str = setting("", "folder holding haarcascades/ and lbpcascades/ (empty: found automatically)")
     up_axis: str = setting("Z", "the character's up axis", choices=tuple(UP_AXES), label="Up Axis", panel=True,
