@@ -110,7 +110,30 @@ int[Q, 3], Q >= 1. Also Occluders(mesh) to use a Mesh's own triangles.)doc")
                 return self.occluded(o.data(), d, 0.0f, 1.0f);
             },
             py::arg("origin"), py::arg("target"),
-            "occluded(origin, target) -> bool: does any occluder cut the open segment origin -> target?");
+            "occluded(origin, target) -> bool: does any occluder cut the open segment origin -> target?")
+        .def(
+            "intersect",
+            [](py::handle self_, py::object origins, py::object directions) {
+                const Occluders& self = live<Occluders>(self_, "Occluders");
+                FloatArray o = float_array(origins, "origins", -1, 3);
+                FloatArray d = float_array(directions, "directions", o.shape(0), 3);
+                const std::size_t n = static_cast<std::size_t>(o.shape(0));
+                for (std::size_t k = 0; k < 3 * n; ++k)
+                    if (!(std::fabs(o.data()[k]) <= 1e17f && std::fabs(d.data()[k]) <= 1e17f))
+                        value_error("origins and directions must be finite and within -1e17..1e17");
+                py::array_t<float> t(static_cast<py::ssize_t>(n));
+                py::array_t<std::int32_t> tri(static_cast<py::ssize_t>(n));
+                float* tp = t.mutable_data();
+                std::int32_t* trp = tri.mutable_data();
+                {
+                    py::gil_scoped_release release;
+                    self.intersect(n, o.data(), d.data(), tp, trp);
+                }
+                return py::make_tuple(t, tri);
+            },
+            py::arg("origins"), py::arg("directions"),
+            "intersect(origins[N, 3], directions[N, 3]) -> (t float32[N], triangle int32[N]): the first hit\n"
+            "along origin + t * direction (t > 0), inf and -1 where the ray hits nothing.");
 }
 
 }  // namespace facekeep::bind

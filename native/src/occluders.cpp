@@ -154,4 +154,38 @@ void Occluders::occluded_batch(std::size_t n, const float* origins, const float*
     for (; i < n; ++i) out[i] = occluded(origins + 3 * i, directions + 3 * i, t_near[i], t_far[i]);
 }
 
+void Occluders::intersect(std::size_t n, const float* origins, const float* directions, float* t_hit,
+                          std::int32_t* triangle) const {
+    for (std::size_t i = 0; i < n; ++i) {
+        t_hit[i] = std::numeric_limits<float>::infinity();
+        triangle[i] = -1;
+        const float* o = origins + 3 * i;
+        const float* d = directions + 3 * i;
+        if (!representable(o, d, 0.0f, std::numeric_limits<float>::infinity())) continue;
+        RTCIntersectContext context;
+        rtcInitIntersectContext(&context);
+        RTCRayHit rh;
+        rh.ray.org_x = o[0];
+        rh.ray.org_y = o[1];
+        rh.ray.org_z = o[2];
+        rh.ray.dir_x = d[0];
+        rh.ray.dir_y = d[1];
+        rh.ray.dir_z = d[2];
+        rh.ray.tnear = 0.0f;
+        rh.ray.tfar = std::numeric_limits<float>::infinity();
+        rh.ray.time = 0.0f;
+        rh.ray.mask = std::numeric_limits<unsigned>::max();
+        rh.ray.id = 0;
+        rh.ray.flags = 0;
+        rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+        rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+        rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+        rtcIntersect1(impl_->scene, &context, &rh);
+        if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
+            t_hit[i] = rh.ray.tfar;
+            triangle[i] = static_cast<std::int32_t>(rh.hit.primID);
+        }
+    }
+}
+
 }  // namespace facekeep

@@ -256,3 +256,64 @@ def test_every_setting_has_one_option_and_defaults_agree():
         ("Y", 0.5, False, ("shading", "occlusion"), 2)
     with pytest.raises(batch.UsageError, match=r"saturation must be in \(0.0, 1.0\]"):
         batch.parse(["detect", "a.blend", "--output-dir", "o", "--saturation", "0"])
+
+
+class LandmarkOracle:
+    """BlazeFace as a test would have it: the face box with its six landmarks from the front and
+    at +-45 degrees, and a false 'face' on the back of the head seen from behind (as BlazeFace
+    fires on real renders of the victim), whose landmarks land on the back of the head."""
+
+    HEAD = np.array([0, 0, 1.8])
+
+    def __init__(self):
+        r = 0.15
+        c = self.HEAD
+        # eyes, nose tip, mouth, ears on the front (-Y) of the head sphere; their mirror at the back
+        self.front = np.array([c + r * np.array(v) / np.linalg.norm(v) for v in
+                               [(-0.35, -1, 0.25), (0.35, -1, 0.25), (0, -1, 0), (0, -1, -0.35), (-1, -0.1, 0.1),
+                                (1, -0.1, 0.1)]])
+        self.back = self.front * np.array([1, -1, 1]) + np.array([0, 0, 0])
+        self.renderer = None
+
+    def detect(self, image):
+        rv = self.renderer.last
+        h, w = image.shape[:2]
+        cam_dir = np.linalg.inv(rv.view)[:3, 2]
+        boxes, marks = [], []
+        for pts, facing in ((self.front, np.array([0, -1.0, 0])), (self.back, np.array([0, 1.0, 0]))):
+            if cam_dir @ facing > 0.6:
+                px = project(pts, rv.view, rv.projection, w, h)
+                (x0, y0), (x1, y1) = px.min(0), px.max(0)
+                boxes.append((x0, y0, x1 - x0, y1 - y0, 0.9))
+                marks.append(px)
+        b = np.array(boxes, np.float32).reshape(-1, 5)
+        return types.SimpleNamespace(boxes=b, cascade=np.zeros(len(b), np.int32),
+                                     landmarks=np.array(marks, np.float32).reshape(-1, 6, 2))
+
+
+def test_landmarks_reject_the_back_of_the_head_and_find_the_face(fk):
+    pos, tris, is_head, is_face = character()
+    oracle = LandmarkOracle()
+    det = Detection(Settings(passes=("shading",), refine=False, max_level=2, hit_threshold=50), pos, tris,
+                    detector=oracle)
+    renderer = FakeRenderer(det.frame_points)
+    real = renderer.render
+
+    def render(*a, **k):
+        renderer.last = real(*a, **k)
+        return renderer.last
+    renderer.render = render
+    oracle.renderer = renderer
+    list(det.run(renderer))
+    r = det.result
+    views = [det.views[b["view"]]["direction"] for b in det.boxes]
+    behind = [i for i, d in enumerate(views) if np.asarray(d) @ np.array([0, 1.0, 0]) > 0.6]
+    assert behind, "the oracle gave boxes from behind"
+    accepted = {id(b) for b in det.accepted_boxes()}
+    assert not any(id(det.boxes[i]) in accepted for i in behind)
+    assert r.status == "ok" and r.weights[~is_head].max() == 0
+    assert r.weights[is_face].mean() > 5 * r.weights[is_head & ~is_face].mean()
+    # the 3D landmarks land on the front points, the face looks along -Y
+    eye = np.asarray(r.metrics.landmarks["right_eye"]["position"])
+    assert np.linalg.norm(eye - oracle.front[0]) < 0.03
+    assert np.asarray(r.metrics.face_direction) @ np.array([0, -1.0, 0]) > 0.9

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from conftest import ALT2, LBP
+from conftest import ALT2, LBP, ROOT
 
 # The fixture's face, checked by eye: eyes at y ~ 255, mouth ~ 325, chin ~ 360.
 FACE_CENTRE = np.array([257.0, 290.0])
@@ -94,3 +94,32 @@ def test_bad_images(fk, image, message):
         det.detect(image)
     with pytest.raises(ValueError, match="rotations"):
         det.detect(np.zeros((10, 10), np.uint8), rotations=[np.nan])
+
+
+MODELS = ROOT / "addon" / "facekeep" / "models"
+BACK = str(MODELS / "face_detection_back_256x256_barracuda.onnx")
+
+
+def test_blazeface_binding_contract(fk, face_image):
+    """What the binding adds (tests/native/test_blazeface.cpp owns decoding and NMS):
+    Detections with landmarks float32[R, 6, 2]; the cascades' landmarks are NaN."""
+    det = fk.BlazeFace(BACK)
+    assert det.input_size == 256 and det.model_file == BACK
+    found = det.detect(face_image)
+    assert len(found) == 1 and found.boxes.shape == (1, 5) and 0.5 < found.boxes[0, 4] <= 1
+    assert found.landmarks.dtype == np.float32 and found.landmarks.shape == (1, 6, 2)
+    eyes_y = found.landmarks[0, :2, 1]
+    assert (eyes_y < found.landmarks[0, 3, 1]).all()  # the eyes above the mouth
+    assert (found.cascade == 0).all()
+    cascades = fk.FaceDetector([ALT2]).detect(face_image)
+    assert cascades.landmarks.shape == (len(cascades), 6, 2) and np.isnan(cascades.landmarks).all()
+    assert len(det.detect(np.zeros((64, 64), np.uint8))) == 0
+
+
+def test_blazeface_refuses_other_files(fk, tmp_path):
+    other = tmp_path / "model.onnx"
+    other.write_bytes(b"\x08\x07" + bytes(1000))
+    with pytest.raises(ValueError, match="not a BlazeFace model FaceKeep knows"):
+        fk.BlazeFace(str(other))
+    with pytest.raises(ValueError, match="score_threshold"):
+        fk.BlazeFace(BACK, score_threshold=-1)

@@ -34,6 +34,7 @@ class Sources:
     def __init__(self, fk, settings):
         self.parts = []   # (first source index, detector)
         self.names = []   # a name per source: cascade file names, then "blazeface"
+        self.warnings = []
         try:
             if settings.detector in ("CASCADES", "BOTH"):
                 paths = settings.cascade_paths()
@@ -41,10 +42,13 @@ class Sources:
                 self.names += [os.path.basename(p) for p in paths]
             if settings.detector in ("CNN", "BOTH"):
                 path, message = model_status(settings.cnn_model)
-                if path is None:
+                if path is None and settings.detector == "CNN":
                     raise FaceKeepError(message + " (or choose the cascades as detector)")
-                self.parts.append((len(self.names), fk.BlazeFace(path)))
-                self.names.append("blazeface-" + settings.cnn_model.lower())
+                if path is None:
+                    self.warnings.append(message)
+                else:
+                    self.parts.append((len(self.names), fk.BlazeFace(path)))
+                    self.names.append("blazeface-" + settings.cnn_model.lower())
         except ValueError as exc:
             raise FaceKeepError(str(exc)) from exc
 

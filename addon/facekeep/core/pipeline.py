@@ -138,10 +138,6 @@ FULL_AGREEMENT_DIRECTIONS = 3
 # of the issue-4 samples only Sydney (0.10) and Mr. Fixit (0.17) were below 0.5, every other
 # one was at least 0.63.
 HEAD_CLOSEUP_FACTOR = 2.0
-# A landmark is projected onto the visible vertex nearest to it, searched within this fraction
-# of its box's width (BlazeFace's box spans brow to chin): wide enough that a coarse game mesh
-# (the victim: 1,982 triangles) has a vertex there, small against the eye distance (~0.35).
-LANDMARK_RADIUS = 0.1
 # A face needs boxes from at least this many distinct directions: one box, or boxes from one
 # direction only (a frontal view gives 3-4 from cascades x passes), never make a face.
 MIN_AGREEING_DIRECTIONS = 2
@@ -161,6 +157,19 @@ def robust_box(positions):
     far = ((p < lo - size) | (p > hi + size)).any(axis=1)
     inner = p[~far]
     return inner.min(0), inner.max(0), far
+
+
+def pixel_rays(view, projection, width, height, pixels):
+    """Camera rays through pixels (N, 2), origin top-left: (origins, directions) in world space,
+    from the near to the far plane (perspective or orthographic, OpenGL clip conventions)."""
+    inv = np.linalg.inv(np.asarray(projection, np.float64) @ np.asarray(view, np.float64))
+    x = 2.0 * pixels[:, 0] / width - 1.0
+    y = 1.0 - 2.0 * pixels[:, 1] / height
+    ends = []
+    for z in (-1.0, 1.0):
+        c = np.stack([x, y, np.full_like(x, z), np.ones_like(x)], axis=1) @ inv.T
+        ends.append(c[:, :3] / c[:, 3:4])
+    return ends[0], ends[1] - ends[0]
 
 
 def smoothstep(x):
@@ -238,6 +247,7 @@ class Detection:
         self.positions = positions
         self.scores = np.zeros(len(positions), np.float32)
         self.source_names = getattr(self.detector, "names", None) or ["detector"]
+        self.warnings += getattr(self.detector, "warnings", [])
         self.boxes = []      # per box: dict(view, pass, cascade (source index), confidence, vertices)
         self.landmarks = []  # per projected landmark: dict(view, kind, vertex, box)
         self.views = []      # per rendered direction: dict(direction, kind, boxes)
@@ -293,32 +303,30 @@ class Detection:
             self.timings["score"] += time.perf_counter() - t
 
     def _project_landmarks(self, rv, w, h, box, points, box_index):
-        """Each landmark onto the visible vertex nearest to it: the argmax of score_view's
-        radial gain in a small circle around the point (the same Embree visibility test as
-        the boxes). A landmark with no visible vertex near it (an ear seen from the front,
-        hidden by the head) is left out."""
-        r = max(LANDMARK_RADIUS * float(box[2]), 1.0)
-        for kind, (x, y) in enumerate(points):
-            gain = np.zeros_like(self.scores)
-            self.fk.score_view(self.mesh, self.occluders, rv.view, rv.projection, w, h,
-                               np.array([[x - r, y - r, 2 * r, 2 * r]], np.float32), gain)
-            if gain.any():
-                vertex = int(np.argmax(gain))
-                self.boxes[box_index]["marks"][kind] = vertex
-                self.landmarks.append({"view": self.boxes[box_index]["view"], "kind": kind,
-                                       "vertex": vertex, "box": box_index})
+        """Each landmark onto the surface: the first hit of the camera ray through its pixel
+        (Embree, against everything rendered, as the boxes' visibility), then the character's
+        vertex nearest to that point. A face painted on a low-poly head lands where it is
+        painted, between vertices. A ray that hits nothing is left out."""
+        origins, directions = pixel_rays(rv.view, rv.projection, w, h, np.asarray(points, np.float64))
+        t, _ = self.occluders.intersect(origins.astype(np.float32), directions.astype(np.float32))
+        for kind in range(len(points)):
+            if not np.isfinite(t[kind]):
+                continue
+            point = origins[kind] + float(t[kind]) * directions[kind]
+            vertex = int(np.argmin(np.einsum("ij,ij->i", self.positions - point, self.positions - point)))
+            self.boxes[box_index]["marks"][kind] = point
+            self.landmarks.append({"view": self.boxes[box_index]["view"], "kind": kind, "point": point,
+                                   "vertex": vertex, "box": box_index})
 
     def _landmark_centre(self, box):
-        """Mean 3D position of a box's projected eyes, nose tip and mouth (those that found a
-        visible vertex), and its eye distance (0 when an eye is missing: a profile); None
-        without any."""
+        """Mean 3D position of a box's projected eyes, nose tip and mouth (those that hit the
+        surface), and its eye distance (0 when an eye is missing); None without any."""
         found = [box["marks"][k] for k in CORE_LANDMARKS if k in box["marks"]]
         if not found:
             return None
-        pts = self.positions[found].astype(np.float64)
         eyes = [box["marks"].get(k) for k in CORE_LANDMARKS[:2]]
-        d = float(np.linalg.norm(self.positions[eyes[0]] - self.positions[eyes[1]])) if None not in eyes else 0.0
-        return pts.mean(axis=0), d
+        d = float(np.linalg.norm(eyes[0] - eyes[1])) if all(e is not None for e in eyes) else 0.0
+        return np.mean(found, axis=0), d
 
     def accepted_boxes(self):
         """The boxes that score. A box with landmarks counts only when its eyes, nose and mouth
@@ -349,9 +357,9 @@ class Detection:
         acc = np.zeros(3)
         for b in boxes:
             k = [b["marks"].get(i) for i in (0, 1, 3)]  # right eye, left eye, mouth
-            if None in k or len(set(k)) < 3:
+            if any(p is None for p in k):
                 continue
-            re, le, mo = self.positions[k].astype(np.float64)
+            re, le, mo = k
             n = np.cross(le - re, mo - re)
             if np.linalg.norm(n) == 0:
                 continue
@@ -416,19 +424,19 @@ class Detection:
         return confidence, on_region, agree_dirs, share
 
     def _landmarks_3d(self, on_region):
-        """Landmarks of the boxes on the face: per kind the vertex nearest the median of its
-        votes over all views, how many views voted, and the direction the face looks."""
+        """Landmarks of the boxes on the face: per kind the median of its surface points over
+        all views, the character vertex nearest to it, how many views voted, and the
+        direction the face looks."""
         on = {id(b) for b in on_region}
         votes = [m for m in self.landmarks if id(self.boxes[m["box"]]) in on]
         out = {}
         for kind, name in enumerate(LANDMARKS):
-            vs = [m["vertex"] for m in votes if m["kind"] == kind]
-            if not vs:
+            pts = [m["point"] for m in votes if m["kind"] == kind]
+            if not pts:
                 continue
-            pts = self.positions[vs].astype(np.float64)
-            med = np.median(pts, axis=0)
-            nearest = vs[int(np.argmin(np.linalg.norm(pts - med, axis=1)))]
-            out[name] = {"position": [round(float(x), 6) for x in self.positions[nearest]], "vertex": int(nearest),
+            med = np.median(np.asarray(pts), axis=0)
+            nearest = int(np.argmin(np.linalg.norm(self.positions - med, axis=1)))
+            out[name] = {"position": [round(float(x), 6) for x in med], "vertex": nearest,
                          "views": len({m["view"] for m in votes if m["kind"] == kind})}
         direction = []
         if all(k in out for k in ("right_eye", "left_eye", "mouth")):

@@ -48,9 +48,9 @@ class Settings:
     max_level: int = setting(2, "DYNAMIC sampling: last geosphere level (0: 4 views, 1: +12, 2: +48, 3: +192)",
                              range=(0, 4), label="Max Level", panel=True)
     resolution: int = setting(512, "square renders, pixels", range=(64, 4096), label="Resolution", panel=True)
-    detector: str = setting("CASCADES", "CASCADES: OpenCV's Haar/LBP cascades (the thesis); CNN: MediaPipe's "
-                            "BlazeFace, with landmarks; BOTH: every box of both", choices=DETECTORS,
-                            label="Detector", panel=True)
+    detector: str = setting("BOTH", "CASCADES: OpenCV's Haar/LBP cascades (the thesis); CNN: MediaPipe's "
+                            "BlazeFace, with landmarks; BOTH: every box of both (the cascades alone when the "
+                            "BlazeFace model is missing)", choices=DETECTORS, label="Detector", panel=True)
     cnn_model: str = setting("BACK", "BlazeFace model: BACK (256 px input, smaller faces) or FRONT (128 px)",
                              choices=CNN_MODELS)
     cascades: tuple = setting(DEFAULT_CASCADES, "cascade files, relative to the cascade folder or absolute")

@@ -70,6 +70,11 @@ class VIEW3D_PT_facekeep_settings(_FaceKeepPanel, bpy.types.Panel):
         layout.prop(props, "refine")
         layout.prop(props, "resolution")
         layout.prop(props, "up_axis")
+        layout.prop(props, "detector")
+        if props.detector != "CASCADES":
+            from ..core.detectors import model_status
+            path, message = model_status()
+            layout.label(text=message, icon='CHECKMARK' if path else 'ERROR')
         col = layout.column(heading="Cascades", align=True)
         for name in ("cascade_alt2", "cascade_lbp_improved", "cascade_default", "cascade_alt", "cascade_lbp"):
             col.prop(props, name)

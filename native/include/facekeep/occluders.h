@@ -40,6 +40,12 @@ public:
     void occluded_batch(std::size_t n, const float* origins, const float* directions, const float* t_near,
                         const float* t_far, std::uint8_t* out) const;
 
+    // First hits: for each of n rays (origins, directions: n by 3, t in units of |direction|),
+    // t_hit[i] = the nearest hit's t in (0, inf) and triangle[i] its triangle, or inf and -1
+    // when the ray hits nothing (or cannot be represented). Thread-safe.
+    void intersect(std::size_t n, const float* origins, const float* directions, float* t_hit,
+                   std::int32_t* triangle) const;
+
 private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
