@@ -39,7 +39,8 @@ def main(argv):
             return run_worker(args.job)
         if args.command == "detect":
             import bpy
-            return batch.coordinate(args, bpy.app.binary_path, os.path.abspath(__file__))
+            from facekeep.blender.batch import run_items
+            return batch.coordinate(args, bpy.app.binary_path, os.path.abspath(__file__), inline=run_items)
         from facekeep.blender.evaluate import run_evaluate
         return run_evaluate(args)
     except FaceKeepError as exc:

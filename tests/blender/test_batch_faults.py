@@ -117,24 +117,33 @@ fkt.check(code == 1 and res["status"] == "error" and "is refused" in res["messag
 
 # -- 3. stale reports do not count; one run per folder ----------------------------------------
 out3 = os.path.join(work, "out3")
-code, _ = run("detect", sphere, "--output-dir", out3, *FAST)
+ball = os.path.join(work, "ball.obj")
+shutil.copy(sphere, ball)
+code, _ = run("detect", sphere, ball, "--output-dir", out3, *FAST)
 fkt.check(code == 0, f"a first run succeeds (exit {code})")
-code, err = run("detect", sphere, "--output-dir", out3, *FAST, env={"FACEKEEP_TEST_CRASH_ON": "sphere.obj"})
-s = summary(out3)
-fkt.check(code == 1 and s["counts"]["error"] == 1 and s["counts"]["no_face"] == 0,
-          f"a second run whose worker dies is not 'done' from the first run's report ({s['counts']}, exit {code})")
+code, err = run("detect", sphere, ball, "--output-dir", out3, *FAST, env={"FACEKEEP_TEST_CRASH_ON": "sphere.obj"})
+st = {os.path.basename(e["input"]): e["status"] for e in summary(out3)["results"]}
+fkt.check(code == 1 and st == {"sphere.obj": "error", "ball.obj": "no_face"},
+          f"a second run whose worker dies on sphere.obj is not 'done' from the first run's report ({st})")
 
-slow = subprocess.Popen(command("detect", victim, "--output-dir", out3, *FAST), stdout=subprocess.DEVNULL,
+lock = os.path.join(out3, ".facekeep", "lock")
+with open(lock) as f:
+    before_lock = f.read()
+slow = subprocess.Popen(command("detect", victim, "--output-dir", out3), stdout=subprocess.DEVNULL,
                         stderr=subprocess.PIPE, text=True)
 deadline = time.time() + 60
-while time.time() < deadline and not os.path.exists(os.path.join(out3, ".facekeep", "lock")):
+while time.time() < deadline:  # until the new run has written itself into the lock
+    with open(lock) as f:
+        if f.read() != before_lock:
+            break
     time.sleep(0.2)
-time.sleep(2)
 code, err = run("detect", sphere, "--output-dir", out3, *FAST)
 slow_err = slow.communicate(timeout=600)[1]
 fkt.check(code == 1 and "another FaceKeep run" in err, f"a concurrent run into the folder is refused ({err[-200:]})")
-fkt.check(slow.returncode == 0 and summary(out3)["results"][0]["input"] == victim,
+s = summary(out3)
+fkt.check(slow.returncode == 0 and s["results"][0]["input"] == victim,
           f"the first run is not disturbed (exit {slow.returncode}: {slow_err[-200:]})")
+fkt.check(s["in_process"] and s["jobs"] == 0, "a single input runs in the coordinator's own Blender")
 
 # -- 4. failures exit 1 with one line -------------------------------------------------------
 not_a_dir = os.path.join(work, "file.txt")
@@ -181,8 +190,8 @@ for e in s["results"]:
                   f"nothing is left of {e['name']}, which was stopped")
 
 # killing the coordinator outright still ends its workers (they die with their parent)
-coord = subprocess.Popen(command("detect", victim, "--output-dir", os.path.join(work, "out5b"), "--resolution",
-                                 "512"), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+coord = subprocess.Popen(command("detect", victim, sphere, "--output-dir", os.path.join(work, "out5b"),
+                                 "--resolution", "512"), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 deadline = time.time() + 120
 before_jobs = set(glob.glob("/tmp/facekeep-run-*/worker1.json"))
 while time.time() < deadline:

@@ -154,9 +154,15 @@ def _die_with(parent_pid):
 
 
 def run_worker(job_path):
+    """A worker process: the coordinator's job file, then the items one after another."""
     with open(job_path) as f:
         job = json.load(f)
     _die_with(job["coordinator_pid"])
+    return run_items(job)
+
+
+def run_items(job):
+    """Process job["items"], writing a report for each (also in the coordinator's own process)."""
     settings = Settings.from_dict(job["settings"]).validate()
     out = files.OutputDir(job["output_dir"], job["run_id"], protect=job["protect"])
     crash_on = os.environ.get("FACEKEEP_TEST_CRASH_ON")  # tests: make this worker die like a segfault

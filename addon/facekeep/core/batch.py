@@ -354,9 +354,12 @@ def _stop_signals(flag):
                 signal.signal(s, h)
 
 
-def coordinate(args, blender, cli, log=None):
+def coordinate(args, blender, cli, log=None, inline=None):
     """Run the inputs (after --shard) in worker Blender processes; write summary.json; return the
-    exit status. Raises FaceKeepError when the run cannot start (the folder is busy or unusable)."""
+    exit status. Raises FaceKeepError when the run cannot start (the folder is busy or unusable).
+    inline(job): runs a job's items in this process; used when there is a single input (nothing
+    to schedule, one Blender start-up instead of two). A crash of Blender itself then ends the
+    run without a summary (exit status non-zero); with two or more inputs each runs in a worker."""
     log = log or (lambda m: print(m, file=sys.stderr, flush=True))
     t0 = time.time()
     run_id = files.new_token()
@@ -378,12 +381,12 @@ def coordinate(args, blender, cli, log=None):
         stale = out.remove_temps(any_run=True)  # left by a run that was killed
         if stale:
             log(f"[facekeep] removed {len(stale)} temporary file(s) of an earlier run that was stopped")
-        return _run(args, blender, cli, log, t0, out, inputs, summary_path)
+        return _run(args, blender, cli, log, t0, out, inputs, summary_path, inline)
     finally:
         out.unlock()
 
 
-def _run(args, blender, cli, log, t0, out, inputs, summary_path):
+def _run(args, blender, cli, log, t0, out, inputs, summary_path, inline=None):
     settings = settings_from(args)
     items = plan(inputs, list(args.inputs), out, args.export)
     results = {}  # input -> report of this run
@@ -406,6 +409,13 @@ def _run(args, blender, cli, log, t0, out, inputs, summary_path):
            "decimate": args.decimate, "export": list(args.export), "total": len(inputs)}
     with tempfile.TemporaryDirectory(prefix="facekeep-run-") as job_dir, _stop_signals(flag):
         workers = _Workers(blender, cli, job_dir, job)
+        in_process = inline is not None and len(pending) == 1
+        if in_process:
+            item = pending.pop()
+            inline(dict(job, items=[{"input": item.input, "name": item.name}]))
+            rep = read_report(item.report, out.run_id)
+            results[item.input] = rep or {"status": "error", "message": "no report was written by this run"}
+            jobs = 0
         while (pending or workers.running) and not flag["signal"]:
             while pending and len(workers.running) < jobs:
                 batch, pending = pending[:chunk], pending[chunk:]
@@ -432,7 +442,8 @@ def _run(args, blender, cli, log, t0, out, inputs, summary_path):
                         "outputs": rep.get("outputs", [])})
     counts = {s: sum(1 for e in entries if e["status"] == s) for s in ("ok", "no_face", "error", "interrupted")}
     summary = {"command": "detect", "run_id": out.run_id, "inputs": len(inputs), "counts": counts,
-               "seconds": round(time.time() - t0, 2), "jobs": jobs, "interrupted": interrupted,
+               "seconds": round(time.time() - t0, 2), "jobs": jobs, "in_process": in_process,
+               "interrupted": interrupted,
                "signal": signal.Signals(flag["signal"]).name if interrupted else None,
                "shard": list(args.shard) if args.shard else None, "settings": settings.to_dict(),
                "results": entries}
