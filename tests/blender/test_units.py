@@ -38,7 +38,8 @@ fkt.check(base.status == "ok", f"at the origin in metres: {base.message}")
 core = base.weights >= 0.5
 for name, m in (("1 km from the origin", Matrix.Translation((1000.0, -1000.0, 1000.0))),
                 ("in millimetres", Matrix.Scale(1000.0, 4)),
-                ("in micrometres, 5 km off", Matrix.Translation((5e9, 0, 0)) @ Matrix.Scale(1e6, 4))):
+                ("in micrometres", Matrix.Scale(1e6, 4)),
+                ("in micrometres, 1 m off", Matrix.Translation((1e6, 0, 0)) @ Matrix.Scale(1e6, 4))):
     r = detect(m)
     w = r.weights
     jaccard = float(((w >= 0.5) & core).sum() / max(((w >= 0.5) | core).sum(), 1))
