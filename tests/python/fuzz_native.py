@@ -25,6 +25,7 @@ NUMBER = re.compile(rb"(?<![\w.])-?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?(?![\w.])")
 EXTREMES = [b"2147483647", b"-2147483648", b"-1", b"0", b"1", b"99999", b"1e38", b"-1e38", b"nan", b"inf",
             b"4294967295", b"0.5", b"-0."]
 ALLOWED = ("ValueError", "TypeError", "IndexError")
+MODEL = os.path.join(HERE, "..", "..", "addon", "facekeep", "models", "face_detection_front_128x128_barracuda.onnx")
 
 
 def mutate_cascade(data, rng):
@@ -76,7 +77,7 @@ def _value(rng):
     return [None, "x", (1, 2), [[0, 1, 2]], object()][int(rng.integers(5))]
 
 
-def api_case(fk, rng, image, mesh, occ, det):
+def api_case(fk, rng, image, mesh, occ, det, bf=None):
     """One binding with random (mostly valid-shaped) arguments."""
     n = mesh.vertex_count
     scores = rng.random(n).astype(np.float32)
@@ -117,6 +118,9 @@ def api_case(fk, rng, image, mesh, occ, det):
                                 max_side=int(rng.integers(-5, 10 ** 6))),
         lambda: det.detect(_value(rng) if rng.random() < 0.7 else image, rotations=_value(rng)),
         lambda: fk.FaceDetector(_value(rng)),
+        lambda: fk.BlazeFace(_value(rng) if rng.random() < 0.5 else MODEL, score_threshold=_value(rng)),
+        lambda: bf.detect(_value(rng) if rng.random() < 0.7 else image) if bf else None,
+        lambda: occ.intersect(_value(rng), _value(rng)),
     ]
     calls[int(rng.integers(len(calls)))]()
 
@@ -133,6 +137,7 @@ def main(suite, seed, count):
     tris = np.array([[i, (i + 1) % 60, (i + 7) % 60] for i in range(60)])
     mesh, det = fk.Mesh(pos, tris), fk.FaceDetector([os.path.join(CASCADE_DIR, CASCADES[0])])
     occ = fk.Occluders(mesh)
+    bf = fk.BlazeFace(MODEL) if os.path.isfile(MODEL) else None
     with tempfile.TemporaryDirectory() as tmp:
         for case in range(int(os.environ.get("FUZZ_START", "0")), count):
             print(f"start {case}", flush=True)
@@ -141,7 +146,7 @@ def main(suite, seed, count):
                 if suite == "cascades":
                     cascade_case(fk, rng, image, originals, tmp)
                 else:
-                    api_case(fk, rng, image, mesh, occ, det)
+                    api_case(fk, rng, image, mesh, occ, det, bf)
                 outcome = "ok"
             except Exception as exc:  # the driver decides which exceptions are allowed
                 outcome = type(exc).__name__
