@@ -12,7 +12,7 @@ bash blend_samples/fetch.sh core
 blender --background --factory-startup --python-exit-code 1 --python blend_samples/build_samples.py -- \
   makehuman victim 2>&1 | grep '^samples:'
 
-run() { blender --background --factory-startup --python addon/cli.py -- "$@" 2> >(grep '^\[facekeep\]' >&2) >/dev/null; }
+run() { blender --background --factory-startup --disable-autoexec --python addon/cli.py -- "$@" 2> >(grep '^\[facekeep\]' >&2) >/dev/null; }
 echo "== detect (writes the vertex group, a Decimate modifier at 0.1, a .weights file and a glTF LOD)"
 run detect blend_samples/cache/makehuman.blend blend_samples/cache/victim.blend \
     --output-dir "$out/detect" --decimate 0.1 --export weights,glb
