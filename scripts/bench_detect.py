@@ -54,7 +54,7 @@ def measure(name, entry, path, settings):
            "renders": result.metrics.renders, "views": result.metrics.views, "wall": round(wall, 2),
            "render": round(t["render"] + t.get("render_setup", 0.0), 2), "detect": round(t["detect"], 2),
            "landmarks": sorted(result.metrics.landmarks), "face_direction": result.metrics.face_direction,
-           "sources": result.metrics.sources_agreeing}
+           "sources": result.metrics.sources_agreeing, "up_axis": result.metrics.up_axis}
     row["other"] = round(wall - row["render"] - row["detect"], 2)
     if entry.get("face_box"):
         pos, nor, _ = scene_io.world_arrays(objects)
@@ -76,7 +76,7 @@ def main(argv):
         print(f"BENCH {r['sample']:18s} {r['status']:7s} conf {r['confidence']:.2f} "
               f"P {r.get('precision', float('nan')):.3f} R {r.get('recall', float('nan')):.3f} "
               f"renders {r['renders']:3d} wall {r['wall']:6.2f} render {r['render']:6.2f} detect {r['detect']:5.2f} "
-              f"other {r['other']:5.2f} landmarks {len(r['landmarks'])} {r['sources']}", flush=True)
+              f"other {r['other']:5.2f} landmarks {len(r['landmarks'])} up {r['up_axis']} {r['sources']}", flush=True)
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"settings": settings.to_dict(), "rows": rows}, f, indent=2)

@@ -24,7 +24,7 @@ class FakeRenderer:
         self.centre = (positions.min(0) + positions.max(0)) / 2
         self.radius = float(np.linalg.norm(positions.max(0) - positions.min(0))) / 2
 
-    def render(self, direction, pass_name, frame=None):
+    def render(self, direction, pass_name, frame=None, up=None):
         self.calls.append((tuple(np.round(direction, 3)), pass_name, frame is not None))
         pts = self.positions if frame is None else frame
         c = (pts.min(0) + pts.max(0)) / 2

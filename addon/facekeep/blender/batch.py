@@ -21,7 +21,7 @@ import bpy
 from ..core import batch as core_batch
 from ..core import files
 from ..core.errors import FaceKeepError
-from ..core.settings import Settings
+from ..core.settings import UP_AXES, Settings
 from . import export, write
 from .compat import fix_numpy_bool
 from .job import DetectJob
@@ -108,7 +108,7 @@ def process(path, name, job, settings, out):
             timings = dict(result.timings, load=round(load_seconds, 4))
             if job["decimate"] is not None:
                 t = time.perf_counter()
-                height = write.model_height(objs, settings.up)
+                height = write.model_height(objs, UP_AXES[result.metrics.up_axis])
                 for o in objs:
                     write.add_decimate(o, settings.group_name, job["decimate"], height)
                 timings["decimate"] = round(time.perf_counter() - t, 4)

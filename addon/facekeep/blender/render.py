@@ -251,8 +251,8 @@ class BlenderRenderer:
         else:
             raise FaceKeepError(f"unknown pass {pass_name!r}")
 
-    def _place_camera(self, direction, frame):
-        up = Vector(self.settings.up)
+    def _place_camera(self, direction, frame, up=None):
+        up = Vector(self.settings.up if up is None else up)
         d = Vector(direction).normalized()
         if abs(d.dot(up)) > 0.99:
             up = Vector((0.0, -1.0, 0.0)) if abs(up.y) < 0.9 else Vector((0.0, 0.0, 1.0))
@@ -275,9 +275,10 @@ class BlenderRenderer:
         self.sun.matrix_world = (Matrix.Translation(loc) @
                                  Matrix((x, y, (d + 0.5 * y).normalized())).transposed().to_4x4())
 
-    def render(self, direction, pass_name, frame=None):
+    def render(self, direction, pass_name, frame=None, up=None):
+        """up: the camera's up (the character's, unless a run found another); None: the settings'."""
         self._set_pass(pass_name)
-        self._place_camera(direction, frame)
+        self._place_camera(direction, frame, up)
         with quiet_stdout():
             res = bpy.ops.render.render(write_still=True, scene=self.scene.name)
         if 'FINISHED' not in res:

@@ -35,6 +35,7 @@ class Sources:
         self.parts = []   # (first source index, detector)
         self.names = []   # a name per source: cascade file names, then "blazeface"
         self.warnings = []
+        self._cnn_type = fk.BlazeFace
         try:
             if settings.detector in ("CASCADES", "BOTH"):
                 paths = settings.cascade_paths()
@@ -51,6 +52,11 @@ class Sources:
                     self.names.append("blazeface-" + settings.cnn_model.lower())
         except ValueError as exc:
             raise FaceKeepError(str(exc)) from exc
+
+    @property
+    def landmark_detector(self):
+        """The part that gives landmarks (BlazeFace), or None: the up-axis probe needs only it."""
+        return next((det for _, det in self.parts if isinstance(det, self._cnn_type)), None)
 
     def detect(self, image):
         boxes, source, landmarks = [], [], []

@@ -26,6 +26,7 @@ import numpy as np
 
 from .detectors import LANDMARKS, Sources
 from .errors import FaceKeepError
+from .settings import UP_AXES
 
 
 @dataclasses.dataclass
@@ -38,9 +39,9 @@ class RenderedView:
 class Renderer(typing.Protocol):
     """Renders the character (blender/render.py; tests use a fake one)."""
 
-    def render(self, direction, pass_name, frame=None) -> RenderedView:
+    def render(self, direction, pass_name, frame=None, up=None) -> RenderedView:
         """direction: unit vector from the model toward the camera; frame: (N, 3) points the
-        view must show (None: the whole character)."""
+        view must show (None: the whole character); up: the camera's up (None: the settings')."""
 
 
 class Detector(typing.Protocol):
@@ -81,6 +82,9 @@ class Metrics:
     vertices: int
     outlier_vertices: int        # stray vertices far outside the model (ignored)
     warnings: list
+    up_axis: str                 # the up axis the run used (found from the landmarks when AUTO)
+    up_axis_detected: bool       # True when AUTO found it
+    probe_renders: int           # AUTO: the images of the up-axis probe
     landmarks: dict              # name -> {position [x, y, z], vertex, views}: BlazeFace's, on the face
     landmark_views: int          # directions whose landmarks landed on the face region
     face_direction: list         # unit vector the face looks along (from the eyes and mouth), or []
@@ -278,7 +282,7 @@ class Detection:
         self.views.append(record)
         for pass_name in self.settings.passes:
             t = time.perf_counter()
-            rv = renderer.render(np.asarray(direction, np.float64), pass_name, frame)
+            rv = renderer.render(np.asarray(direction, np.float64), pass_name, frame, up=self.settings.up)
             self.renders += 1
             self.timings["render"] += time.perf_counter() - t
             t = time.perf_counter()
@@ -484,6 +488,10 @@ class Detection:
             vertices=int(len(weights)),
             outlier_vertices=int(self.outliers.sum()),
             warnings=list(self.warnings),
+            up_axis=self.settings.up_axis,
+            up_axis_detected=getattr(self, "up_detected", None) is not None and not any(
+                "up axis could not be found" in w for w in self.warnings),
+            probe_renders=getattr(self, "probe_renders", 0),
             **self._landmarks_3d(on_region)
         )
         status = "ok"
@@ -523,7 +531,60 @@ class Detection:
             progress[0] += per_view
             yield Progress(progress[0], progress[1], f"{label} {len(self.views)}: {len(self.boxes)} boxes")
 
+    def _probe_up(self, renderer):
+        """AUTO up axis: render the character from the six axis directions, search each image
+        at four quarter turns with the detector's landmarks, cast the best face's eyes and
+        mouth onto the surface, and take the axis nearest to mouth -> between the eyes.
+        Returns (axis name or None, renders)."""
+        best, renders = None, 0
+        detector = getattr(self.detector, "landmark_detector", self.detector)
+        if detector is None:
+            return None, 0
+        pass_name = "realistic" if "realistic" in self.settings.passes else self.settings.passes[0]
+        for d in np.vstack([np.eye(3), -np.eye(3)]):
+            cam_up = (0.0, 1.0, 0.0) if abs(d[2]) > 0.5 else (0.0, 0.0, 1.0)
+            t = time.perf_counter()
+            rv = renderer.render(d, pass_name, None, up=cam_up)
+            renders += 1
+            self.timings["render"] += time.perf_counter() - t
+            t = time.perf_counter()
+            h, w = rv.image.shape[:2]
+            for k in range(4):
+                found = detector.detect(np.ascontiguousarray(np.rot90(rv.image, k)))
+                marks = getattr(found, "landmarks", None)
+                if marks is None:
+                    continue
+                for box, pts in zip(found.boxes, marks):
+                    if not np.isfinite(pts).all() or (best is not None and box[4] <= best[0]):
+                        continue
+                    pts = pts[[0, 1, 3]].astype(np.float64)  # eyes and mouth, back to this image's pixels
+                    for _ in range(k):
+                        pts = np.stack([w - pts[:, 1], pts[:, 0]], axis=1)
+                    origins, dirs = pixel_rays(rv.view, rv.projection, w, h, pts)
+                    hit, _ = self.occluders.intersect(origins.astype(np.float32), dirs.astype(np.float32))
+                    if not np.isfinite(hit).all():
+                        continue
+                    p3 = origins + hit[:, None] * dirs
+                    up = (p3[0] + p3[1]) / 2 - p3[2]
+                    if np.linalg.norm(up) > 0:
+                        best = (float(box[4]), up / np.linalg.norm(up))
+            self.timings["detect"] += time.perf_counter() - t
+        if best is None:
+            return None, renders
+        axes = {name: np.asarray(v, np.float64) for name, v in UP_AXES.items()}
+        return max(axes, key=lambda n: float(axes[n] @ best[1])), renders
+
     def run(self, renderer):
+        self.probe_renders, self.up_detected = 0, None
+        if self.settings.up_axis == "AUTO":
+            axis, self.probe_renders = self._probe_up(renderer)
+            self.renders += self.probe_renders
+            if axis is None:
+                axis = "Z"
+                self.warnings.append("the up axis could not be found (no face with landmarks in the probe "
+                                     "views); Z was assumed")
+            self.up_detected = axis
+            self.settings = dataclasses.replace(self.settings, up_axis=axis)
         s = self.settings
         levels = self.levels()
         per_view = len(s.passes)

@@ -55,8 +55,9 @@ class Settings:
                              choices=CNN_MODELS)
     cascades: tuple = setting(DEFAULT_CASCADES, "cascade files, relative to the cascade folder or absolute")
     cascade_dir: str = setting("", "folder holding haarcascades/ and lbpcascades/ (empty: found automatically)")
-    up_axis: str = setting("Z", "the character's up axis", choices=tuple(UP_AXES), label="Up Axis", panel=True,
-                           cli="up")
+    up_axis: str = setting("AUTO", "the character's up axis; AUTO: found from BlazeFace's landmarks on six "
+                           "probe views (Z when no face with landmarks is seen there)", choices=tuple(UP_AXES) + ("AUTO",), label="Up Axis",
+                           panel=True, cli="up")
     close_iterations: int = setting(1, "morphological closing iterations (thesis §3.6.1)", range=(0, 20))
     keep_distance: float = setting(0.1, "groups within this fraction of the model height of the dominant one "
                                    "are kept (thesis §3.6.3)", range=(0.0, 1.0))
@@ -91,7 +92,8 @@ class Settings:
 
     @property
     def up(self):
-        return UP_AXES[self.up_axis]
+        """The up vector; AUTO is resolved by each run (Result.metrics.up_axis), Z until then."""
+        return UP_AXES.get(self.up_axis, UP_AXES["Z"])
 
     def cascade_paths(self):
         """Absolute paths of the cascades; a FaceKeepError naming any that is missing."""
