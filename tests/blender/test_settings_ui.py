@@ -31,4 +31,15 @@ for f in panel_fields():
         fkt.check(tuple(i.identifier for i in p.enum_items) == tuple(m["choices"]), f"{f.name}: choices")
 fkt.check(bpy.context.scene.facekeep.to_settings() == Settings(),
           "the untouched panel gives the default settings")
+
+# Add Decimate measures the height along the up axis the run found (AUTO), not along Z
+import json  # noqa: E402
+from facekeep.blender import write  # noqa: E402
+bpy.ops.mesh.primitive_cube_add()
+cube = bpy.context.active_object
+cube["facekeep"] = {"metrics_json": json.dumps({"up_axis": "Y"})}
+fkt.check(tuple(write.detected_up([cube], Settings(up_axis="AUTO"))) == (0, 1, 0), "AUTO: the run's up axis")
+fkt.check(tuple(write.detected_up([cube], Settings(up_axis="X"))) == (1, 0, 0), "a fixed up axis: the setting")
+del cube["facekeep"]
+fkt.check(tuple(write.detected_up([cube], Settings(up_axis="AUTO"))) == (0, 0, 1), "AUTO before a run: Z")
 fkt.done()

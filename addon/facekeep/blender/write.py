@@ -76,6 +76,20 @@ def store_metrics(obj, result, settings, group_name):
     }
 
 
+def detected_up(objects, settings):
+    """The up vector a finished run used: the one it found (stored in the objects' metrics)
+    when the setting is AUTO, else the setting's."""
+    from ..core.settings import UP_AXES
+    if settings.up_axis == "AUTO":
+        for o in objects:
+            info = o.get("facekeep")
+            try:
+                return UP_AXES[json.loads(info["metrics_json"])["up_axis"]]
+            except (TypeError, KeyError, ValueError):
+                continue
+    return settings.up
+
+
 def model_height(objects, up=(0, 0, 1)):
     up = np.asarray(up, float)
     vals = []

@@ -161,7 +161,7 @@ class OBJECT_OT_facekeep_add_decimate(_CharacterOperator, bpy.types.Operator):
             self.report({'ERROR'}, f"FaceKeep: no '{props.group_name}' group on {', '.join(missing)}: "
                                    "run Detect Face first")
             return {'CANCELLED'}
-        height = write.model_height(objects, props.to_settings().up)
+        height = write.model_height(objects, write.detected_up(objects, props.to_settings()))
         for o in objects:
             write.add_decimate(o, props.group_name, props.decimate_ratio, height)
         self.report({'INFO'}, f"FaceKeep: Decimate at ratio {props.decimate_ratio:g} on {len(objects)} object(s)")
