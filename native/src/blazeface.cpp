@@ -20,6 +20,7 @@
 #include <sstream>
 
 #include "check.h"
+#include "image.h"
 #include "sha256.h"
 
 namespace facekeep {
@@ -56,15 +57,8 @@ float iou(const FaceLandmarks& a, const FaceLandmarks& b) {
 }
 
 cv::Mat to_rgb_float(const ImageView& im) {
-    using detail::fail;
-    if (!im.data) fail("image has no data");
-    if (im.width < 1 || im.height < 1) fail("image must be at least 1x1 pixels, got ", im.width, "x", im.height);
-    if (im.channels != 1 && im.channels != 3 && im.channels != 4)
-        fail("image must have 1, 3 or 4 channels, got ", im.channels);
-    const int depth = im.type == PixelType::UInt8 ? CV_8U : CV_32F;
-    const std::size_t elem = im.type == PixelType::UInt8 ? 1 : 4;
-    const std::size_t stride = im.row_stride ? im.row_stride : static_cast<std::size_t>(im.width) * im.channels;
-    cv::Mat src(im.height, im.width, CV_MAKETYPE(depth, im.channels), const_cast<void*>(im.data), stride * elem);
+    const cv::Mat src = detail::mat_of(im);
+    const int depth = src.depth();
     cv::Mat rgb;
     if (im.channels == 1) cv::cvtColor(src, rgb, cv::COLOR_GRAY2RGB);
     else if (im.channels == 4) cv::cvtColor(src, rgb, cv::COLOR_RGBA2RGB);

@@ -23,6 +23,7 @@
 #include <string>
 
 #include "check.h"
+#include "image.h"
 
 namespace facekeep {
 
@@ -232,15 +233,8 @@ FaceDetector::~FaceDetector() = default;
 namespace {
 
 cv::Mat to_gray8(const ImageView& im) {
-    using detail::fail;
-    if (!im.data) fail("image has no data");
-    if (im.width < 1 || im.height < 1) fail("image must be at least 1x1 pixels, got ", im.width, "x", im.height);
-    if (im.channels != 1 && im.channels != 3 && im.channels != 4)
-        fail("image must have 1, 3 or 4 channels, got ", im.channels);
-    const int depth = im.type == PixelType::UInt8 ? CV_8U : CV_32F;
-    const std::size_t elem = im.type == PixelType::UInt8 ? 1 : 4;
-    const std::size_t stride = im.row_stride ? im.row_stride : static_cast<std::size_t>(im.width) * im.channels;
-    cv::Mat src(im.height, im.width, CV_MAKETYPE(depth, im.channels), const_cast<void*>(im.data), stride * elem);
+    const cv::Mat src = detail::mat_of(im);
+    const int depth = src.depth();
     cv::Mat gray;
     if (im.channels == 1) gray = src;
     else cv::cvtColor(src, gray, im.channels == 3 ? cv::COLOR_RGB2GRAY : cv::COLOR_RGBA2GRAY);

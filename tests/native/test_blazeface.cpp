@@ -9,31 +9,16 @@
 #include <stdexcept>
 
 #include "facekeep/blazeface.h"
+#include "test_images.h"
 
 using namespace facekeep;
+using facekeep::test::fixture_rgb;
+using facekeep::test::view_of;
 
 namespace {
 const std::string kFront = std::string(FACEKEEP_MODELS) + "/face_detection_front_128x128_barracuda.onnx";
 const std::string kBack = std::string(FACEKEEP_MODELS) + "/face_detection_back_256x256_barracuda.onnx";
 
-// makehuman_face_512.bmp (see test_detector.cpp), checked by eye: the eyes at y ~ 255
-// (the subject's right eye, on the image's left, at x ~ 230; the left at ~ 285), the nose tip
-// at ~ (257, 290), the mouth at ~ (257, 325), the face x ~ 200..315, chin at ~ 360.
-cv::Mat fixture_rgb() {
-    cv::Mat bgr = cv::imread(std::string(FACEKEEP_FIXTURES) + "/makehuman_face_512.bmp", cv::IMREAD_COLOR);
-    cv::Mat rgb;
-    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-    return rgb;
-}
-ImageView view_of(const cv::Mat& m) {
-    ImageView v;
-    v.data = m.data;
-    v.width = m.cols;
-    v.height = m.rows;
-    v.channels = m.channels();
-    v.row_stride = m.step / m.elemSize1();
-    return v;
-}
 FaceLandmarks box(float x, float y, float w, float h, float score) {
     FaceLandmarks d{};
     d.x = x;

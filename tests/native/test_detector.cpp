@@ -9,32 +9,16 @@
 #include <stdexcept>
 
 #include "facekeep/detector.h"
+#include "test_images.h"
 
 using namespace facekeep;
+using facekeep::test::fixture_rgb;
+using facekeep::test::view_of;
 
 namespace {
 const std::string kAlt2 = std::string(FACEKEEP_CASCADES) + "/haarcascades/haarcascade_frontalface_alt2.xml";
 const std::string kLbp = std::string(FACEKEEP_CASCADES) + "/lbpcascades/lbpcascade_frontalface_improved.xml";
 
-// makehuman_face_512.bmp: the MakeHuman body (Debian's assimp-testmodels, CC0)
-// rendered by tests/fixtures/make_face_fixture.py, head from the front. Checked by
-// eye: eyes at y ~ 255, mouth at y ~ 325, chin at ~ 360, face x ~ 200..315.
-cv::Mat fixture_rgb() {
-    cv::Mat bgr = cv::imread(std::string(FACEKEEP_FIXTURES) + "/makehuman_face_512.bmp", cv::IMREAD_COLOR);
-    cv::Mat rgb;
-    if (!bgr.empty()) cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-    return rgb;
-}
-ImageView view_of(const cv::Mat& m) {
-    ImageView v;
-    v.data = m.data;
-    v.width = m.cols;
-    v.height = m.rows;
-    v.channels = m.channels();
-    v.type = m.depth() == CV_32F ? PixelType::Float32 : PixelType::UInt8;
-    v.row_stride = m.step1();
-    return v;
-}
 bool on_face(const Box& b, float cx_expected = 257.0f, float cy_expected = 290.0f) {
     const float cx = b.x + b.w / 2, cy = b.y + b.h / 2;
     return std::fabs(cx - cx_expected) < 40 && std::fabs(cy - cy_expected) < 45 && b.w > 60 && b.w < 200;

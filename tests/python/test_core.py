@@ -31,7 +31,8 @@ class FakeRenderer:
         half = float(np.abs(pts - c).max()) * 1.2 + 1e-6
         up = (0, 0, 1) if abs(direction[2]) < 0.99 else (0, 1, 0)
         view = look_at(c + direction * 3 * self.radius, c, up)
-        return RenderedView(np.zeros((self.size, self.size, 3), np.uint8), view, ortho(half, 0.01, 10 * self.radius))
+        self.last = RenderedView(np.zeros((self.size, self.size, 3), np.uint8), view, ortho(half, 0.01, 10 * self.radius))
+        return self.last
 
 
 def found(boxes):
@@ -72,12 +73,6 @@ def run(settings, detector_kwargs=None, transform=None, stray=None):
     oracle = OracleDetector(pos, is_face, **(detector_kwargs or {}))
     det = Detection(settings, pos, tris, detector=oracle)
     renderer = FakeRenderer(det.frame_points)  # as the Blender job frames
-    real_render = renderer.render
-
-    def render(*a, **k):
-        renderer.last = real_render(*a, **k)
-        return renderer.last
-    renderer.render = render
     oracle.renderer = renderer
     progress = list(det.run(renderer))
     return det, renderer, progress, is_head, is_face
@@ -297,12 +292,6 @@ def test_landmarks_reject_the_back_of_the_head_and_find_the_face(fk):
     det = Detection(Settings(passes=("shading",), refine=False, max_level=2, hit_threshold=50), pos, tris,
                     detector=oracle)
     renderer = FakeRenderer(det.frame_points)
-    real = renderer.render
-
-    def render(*a, **k):
-        renderer.last = real(*a, **k)
-        return renderer.last
-    renderer.render = render
     oracle.renderer = renderer
     list(det.run(renderer))
     r = det.result
