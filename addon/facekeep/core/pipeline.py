@@ -253,9 +253,10 @@ class Detection:
         self.source_names = getattr(self.detector, "names", None) or ["detector"]
         self.warnings += getattr(self.detector, "warnings", [])
         self.boxes = []      # per box: dict(view, pass, cascade (source index), confidence, vertices)
-        self.landmarks = []  # per projected landmark: dict(view, kind, vertex, box)
         self.views = []      # per rendered direction: dict(direction, kind, boxes)
         self.renders = 0
+        self.probe_renders = 0    # AUTO up axis: the probe's images
+        self.up_found = False     # AUTO found the up axis (else Z was assumed)
         self.result = None
         self.timings["prepare"] += time.perf_counter() - t
 
@@ -303,24 +304,19 @@ class Detection:
                                    "has_landmarks": marks is not None and bool(np.isfinite(marks[i]).all())})
                 record["boxes"] += 1
                 if marks is not None and np.isfinite(marks[i]).all():
-                    self._project_landmarks(rv, w, h, box, marks[i], len(self.boxes) - 1)
+                    self._project_landmarks(rv, w, h, marks[i], self.boxes[-1])
             self.timings["score"] += time.perf_counter() - t
 
-    def _project_landmarks(self, rv, w, h, box, points, box_index):
+    def _project_landmarks(self, rv, w, h, points, box):
         """Each landmark onto the surface: the first hit of the camera ray through its pixel
-        (Embree, against everything rendered, as the boxes' visibility), then the character's
-        vertex nearest to that point. A face painted on a low-poly head lands where it is
-        painted, between vertices. A ray that hits nothing is left out."""
+        (Embree, against everything rendered, as the boxes' visibility), so a face painted on
+        a low-poly head lands where it is painted, between vertices. A ray that hits nothing
+        is left out."""
         origins, directions = pixel_rays(rv.view, rv.projection, w, h, np.asarray(points, np.float64))
         t, _ = self.occluders.intersect(origins.astype(np.float32), directions.astype(np.float32))
         for kind in range(len(points)):
-            if not np.isfinite(t[kind]):
-                continue
-            point = origins[kind] + float(t[kind]) * directions[kind]
-            vertex = int(np.argmin(np.einsum("ij,ij->i", self.positions - point, self.positions - point)))
-            self.boxes[box_index]["marks"][kind] = point
-            self.landmarks.append({"view": self.boxes[box_index]["view"], "kind": kind, "point": point,
-                                   "vertex": vertex, "box": box_index})
+            if np.isfinite(t[kind]):
+                box["marks"][kind] = origins[kind] + float(t[kind]) * directions[kind]
 
     def _landmark_centre(self, box):
         """Mean 3D position of a box's projected eyes, nose tip and mouth (those that hit the
@@ -431,8 +427,8 @@ class Detection:
         """Landmarks of the boxes on the face: per kind the median of its surface points over
         all views, the character vertex nearest to it, how many views voted, and the
         direction the face looks."""
-        on = {id(b) for b in on_region}
-        votes = [m for m in self.landmarks if id(self.boxes[m["box"]]) in on]
+        votes = [{"view": b["view"], "kind": kind, "point": point}
+                 for b in on_region for kind, point in b["marks"].items()]
         out = {}
         for kind, name in enumerate(LANDMARKS):
             pts = [m["point"] for m in votes if m["kind"] == kind]
@@ -446,7 +442,7 @@ class Detection:
         if all(k in out for k in ("right_eye", "left_eye", "mouth")):
             re, le, mo = (np.asarray(out[k]["position"], np.float64) for k in ("right_eye", "left_eye", "mouth"))
             n = np.cross(le - re, mo - re)  # the normal of the eyes-mouth triangle, turned toward the cameras
-            seen = np.sum([self.views[self.boxes[m["box"]]["view"]]["direction"] for m in votes], axis=0)
+            seen = np.sum([self.views[m["view"]]["direction"] for m in votes], axis=0)
             if np.linalg.norm(n) > 0:
                 n /= np.linalg.norm(n)
                 if np.dot(n, seen) < 0:
@@ -489,9 +485,8 @@ class Detection:
             outlier_vertices=int(self.outliers.sum()),
             warnings=list(self.warnings),
             up_axis=self.settings.up_axis,
-            up_axis_detected=getattr(self, "up_detected", None) is not None and not any(
-                "up axis could not be found" in w for w in self.warnings),
-            probe_renders=getattr(self, "probe_renders", 0),
+            up_axis_detected=self.up_found,
+            probe_renders=self.probe_renders,
             **self._landmarks_3d(on_region)
         )
         status = "ok"
@@ -575,15 +570,14 @@ class Detection:
         return max(axes, key=lambda n: float(axes[n] @ best[1])), renders
 
     def run(self, renderer):
-        self.probe_renders, self.up_detected = 0, None
         if self.settings.up_axis == "AUTO":
             axis, self.probe_renders = self._probe_up(renderer)
             self.renders += self.probe_renders
+            self.up_found = axis is not None
             if axis is None:
                 axis = "Z"
                 self.warnings.append("the up axis could not be found (no face with landmarks in the probe "
                                      "views); Z was assumed")
-            self.up_detected = axis
             self.settings = dataclasses.replace(self.settings, up_axis=axis)
         s = self.settings
         levels = self.levels()
