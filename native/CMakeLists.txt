@@ -17,7 +17,8 @@ add_library(facekeep_core STATIC
   src/scoring.cpp
   src/morphology.cpp
   src/groups.cpp
-  src/weights.cpp)
+  src/weights.cpp
+  src/simplify.cpp)
 target_include_directories(facekeep_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(facekeep_core PUBLIC ${OpenCV_LIBS} PRIVATE embree OpenMP::OpenMP_CXX Threads::Threads)

@@ -18,7 +18,7 @@ bl_info = {
 
 # The native module's API level this Python code is written for; CMake reads this line
 # and builds it into _native.api, so a module left in the tree by an older build is refused.
-NATIVE_API = 2
+NATIVE_API = 3
 
 
 def native_status():

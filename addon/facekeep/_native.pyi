@@ -82,3 +82,16 @@ def decimation_weights(scores: ArrayLike, importance: float = 1.0) -> NDArray[np
 def importance_weights(scores: ArrayLike) -> NDArray[np.float32]: ...
 def geodesic_dilate(mesh: Mesh, values: ArrayLike, radius: float) -> NDArray[np.float32]: ...
 def smooth(mesh: Mesh, values: ArrayLike, iterations: int = 1, factor: float = 0.5) -> NDArray[np.float32]: ...
+
+class SimplifyResult:
+    triangles: NDArray[np.int32]
+    source: NDArray[np.int32]
+    positions: NDArray[np.float32]
+    collapses: int
+    error: float
+    input_triangles: int
+
+def simplify(positions: ArrayLike, triangles: ArrayLike, importance: ArrayLike | None = None,
+             target_triangles: int = 0, target_ratio: float | None = None, target_error: float = ...,
+             importance_factor: float = 0.0, weld_tolerance: float = 1e-6, border_weight: float = 20.0,
+             keep_positions: bool = False) -> SimplifyResult: ...

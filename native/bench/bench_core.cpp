@@ -216,12 +216,27 @@ int run_peak_rss(std::size_t n) {
 
 }  // namespace
 
+// Simplification to 10 % of the triangles; the argument is the sphere's vertex count (about
+// half its triangles: 500000 is the 1M-triangle case).
+void BM_Simplify(benchmark::State& state) {
+    World& w = world(static_cast<std::size_t>(state.range(0)));
+    SimplifyOptions opt;
+    opt.target_triangles = w.sphere.tris() / 10;
+    for (auto _ : state) {
+        auto r = simplify(w.sphere.positions.data(), w.sphere.vertices(), w.sphere.triangles.data(), w.sphere.tris(),
+                          nullptr, opt);
+        benchmark::DoNotOptimize(r.triangles.data());
+    }
+    set_counters(state, w);
+}
+
 BENCHMARK(BM_MeshBuild)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->Complexity();
 BENCHMARK(BM_OccludersBuild)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->Complexity();
 BENCHMARK(BM_ScoreView)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->Complexity();
 BENCHMARK(BM_ScoreViewWall)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->Complexity();
 BENCHMARK(BM_PostProcess)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->Complexity();
 BENCHMARK(BM_Detect3Cascades)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Simplify)->Arg(5000)->Arg(50000)->Arg(500000)->Unit(benchmark::kMillisecond)->Complexity();
 
 int main(int argc, char** argv) {
     for (int i = 1; i + 1 < argc; ++i)

@@ -173,5 +173,6 @@ void bind_sampling(py::module_& m);
 void bind_detector(py::module_& m);
 void bind_scoring(py::module_& m);
 void bind_postprocess(py::module_& m);
+void bind_simplify(py::module_& m);
 
 }  // namespace facekeep::bind

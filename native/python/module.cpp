@@ -32,4 +32,5 @@ argument.)doc";
     bind_detector(m);
     bind_scoring(m);
     bind_postprocess(m);
+    bind_simplify(m);
 }

@@ -8,7 +8,8 @@ add_executable(facekeep_tests
   test_groups.cpp
   test_weights.cpp
   test_detector.cpp
-  test_blazeface.cpp)
+  test_blazeface.cpp
+  test_simplify.cpp)
 find_package(OpenCV 4 REQUIRED COMPONENTS imgcodecs)
 target_link_libraries(facekeep_tests PRIVATE facekeep_core opencv_imgcodecs GTest::gtest GTest::gtest_main)
 target_compile_definitions(facekeep_tests PRIVATE

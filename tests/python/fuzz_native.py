@@ -121,6 +121,15 @@ def api_case(fk, rng, image, mesh, occ, det, bf=None):
         lambda: fk.BlazeFace(_value(rng) if rng.random() < 0.5 else MODEL, score_threshold=_value(rng)),
         lambda: bf.detect(_value(rng) if rng.random() < 0.7 else image) if bf else None,
         lambda: occ.intersect(_value(rng), _value(rng)),
+        lambda: fk.simplify(_value(rng), _value(rng), importance=_value(rng) if rng.random() < 0.5 else None,
+                            target_triangles=int(rng.integers(-2, 10)), target_error=_value(rng),
+                            importance_factor=_value(rng)),
+        lambda: fk.simplify(rng.normal(0, 10 ** float(rng.integers(-35, 39)), (8, 3)),
+                            [[0, 1, 2], [2, 3, 7], [1, 2, 3], [0, 0, 1], [4, 5, 6], [4, 5, 6], [6, 5, 4]],
+                            importance=(rng.random(8) * 2).astype(np.float32) if rng.random() < 0.5 else None,
+                            target_ratio=_value(rng) if rng.random() < 0.5 else None,
+                            border_weight=_value(rng) if rng.random() < 0.3 else 20.0,
+                            keep_positions=bool(rng.random() < 0.5)),
     ]
     calls[int(rng.integers(len(calls)))]()
 

@@ -9,4 +9,5 @@
 #include "facekeep/occluders.h"
 #include "facekeep/sampling.h"
 #include "facekeep/scoring.h"
+#include "facekeep/simplify.h"
 #include "facekeep/weights.h"

@@ -1,0 +1,71 @@
+// Importance-aware mesh simplification: edge collapses ordered by quadric error.
+//
+// A collapse u -> v removes vertex u; v survives with its own attributes, so the result keeps
+// a subset of the caller's vertices and every per-vertex value of a kept vertex (groups, skin
+// weights, shape keys, colours, the UVs of its corners) survives exactly; only its position
+// may move (to where the quadric error is least, as Blender's Decimate places it; with
+// keep_positions every vertex stays where it was). The result is a list of triangles over
+// the caller's vertex indices and every vertex's position.
+//
+// Topology works on welded positions (the Mesh weld), so a UV seam or a material border
+// does not cut the surface apart; the caller's vertices at one position are that node's
+// "wedges" (a glTF-style split mesh has one per UV island / material at the position).
+// A collapse is allowed only when every wedge of u has a counterpart on v across the edge,
+// so seams and material borders stay closed and only run along themselves (the vertex
+// kinds of meshoptimizer's meshopt_simplify); open-border vertices never leave their place
+// and only collapse along the border; non-manifold vertices never move; no triangle flips
+// and no non-manifold edge appears (the link condition).
+//
+// Cost of a collapse: (Q_u + Q_v)(p) x (1 + importance_factor x max(w_u, w_v)), Q the plane
+// quadrics of Garland & Heckbert 1997 (plus border planes), p the survivor's position.
+// Importance multiplies the cost, so it decides where the budget goes without changing what
+// error means: a flat region still simplifies at any importance.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+namespace facekeep {
+
+struct SimplifyOptions {
+    // Stop once at most this many triangles remain (0: as far as the constraints allow).
+    std::size_t target_triangles = 0;
+    // Stop before the first collapse whose error (world units: the RMS distance of the
+    // survivor to the planes it stands for, before importance) exceeds this; infinity: none.
+    float target_error = std::numeric_limits<float>::infinity();
+    // A >= 0: cost x (1 + A x w). 0 is plain quadric simplification.
+    float importance_factor = 0.0f;
+    // Positions closer than weld_tolerance x bounding-box diagonal are one node (Mesh).
+    float weld_tolerance = 1e-6f;
+    // Weight of the planes that hold open borders in place (a surface plane weighs 1). 20:
+    // swept over 1, 4, 20, 100 on the two samples with open borders (the UFO:AI female head,
+    // the canonical face) at ratio 0.1; the others do not depend on it.
+    float border_weight = 20.0f;
+    // true: every kept vertex stays where it was (pure half-edge collapses, the LOD is a
+    // subset of the input's vertices, positions too); false: a collapse of two free vertices
+    // (off open borders, not locked) puts the survivor where its quadric is least, as
+    // Garland & Heckbert and Blender's Decimate do (lower error; attributes still the survivor's).
+    bool keep_positions = false;
+};
+
+struct SimplifyResult {
+    std::vector<std::uint32_t> triangles;  // #T' by 3 indices into the caller's vertices
+    std::vector<std::uint32_t> source;     // #T': the input triangle each one was (corners moved)
+    std::vector<float> positions;          // #V by 3: every vertex's position in the result
+    std::size_t collapses = 0;             // collapses made
+    float error = 0.0f;                    // largest collapse error made (world units)
+    std::size_t input_triangles = 0;       // triangles taken as input (degenerate ones dropped)
+};
+
+// positions:  #V by 3 floats, world units, finite, V >= 1.
+// triangles:  #T by 3 indices < V. Triangles whose corners weld onto fewer than three
+//             nodes are degenerate and dropped from the result (counted out of
+//             input_triangles); zero-area triangles are kept and simplified like others.
+// importance: #V values in [0, 1] or nullptr (all 0); a node takes its wedges' maximum.
+// Throws std::invalid_argument naming the argument on bad input.
+SimplifyResult simplify(const float* positions, std::size_t vertex_count, const std::uint32_t* triangles,
+                        std::size_t triangle_count, const float* importance, const SimplifyOptions& options);
+
+}  // namespace facekeep

@@ -1,0 +1,91 @@
+// facekeep._native: the importance-aware simplifier (LODs).
+#include <optional>
+
+#include "convert.h"
+
+namespace facekeep::bind {
+
+void bind_simplify(py::module_& m) {
+    py::class_<SimplifyResult>(m, "SimplifyResult", "What simplify() made.")
+        .def_property_readonly(
+            "triangles",
+            [](const SimplifyResult& r) {
+                py::array_t<std::int32_t> out({static_cast<py::ssize_t>(r.triangles.size() / 3), py::ssize_t{3}});
+                std::copy(r.triangles.begin(), r.triangles.end(), out.mutable_data());
+                return out;
+            },
+            "int32[T', 3]: the LOD's triangles over the input's vertex indices")
+        .def_property_readonly(
+            "source",
+            [](const SimplifyResult& r) {
+                py::array_t<std::int32_t> out(static_cast<py::ssize_t>(r.source.size()));
+                std::copy(r.source.begin(), r.source.end(), out.mutable_data());
+                return out;
+            },
+            "int32[T']: the input triangle each LOD triangle was, before its corners moved")
+        .def_property_readonly(
+            "positions",
+            [](const SimplifyResult& r) {
+                py::array_t<float> out({static_cast<py::ssize_t>(r.positions.size() / 3), py::ssize_t{3}});
+                std::copy(r.positions.begin(), r.positions.end(), out.mutable_data());
+                return out;
+            },
+            "float32[V, 3]: every input vertex's position in the result (moved survivors, the rest as given)")
+        .def_readonly("collapses", &SimplifyResult::collapses, "edge collapses made")
+        .def_readonly("error", &SimplifyResult::error,
+                      "largest collapse error made: RMS distance of its quadric, world units, before importance")
+        .def_readonly("input_triangles", &SimplifyResult::input_triangles,
+                      "input triangles that were not degenerate on welded positions");
+
+    m.def(
+        "simplify",
+        [](py::object positions, py::object triangles, py::object importance, std::int64_t target_triangles,
+           std::optional<double> target_ratio, float target_error, float importance_factor, float weld_tolerance,
+           float border_weight, bool keep_positions) {
+            FloatArray p = float_array(positions, "positions", -1, 3);
+            std::vector<std::uint32_t> t = index_array(triangles, "triangles");
+            const std::size_t v_count = static_cast<std::size_t>(p.shape(0));
+            const std::size_t t_count = t.size() / 3;
+            FloatArray w;
+            if (!importance.is_none()) w = float_array(importance, "importance", p.shape(0), -1);
+            SimplifyOptions opt;
+            if (target_ratio) {
+                if (target_triangles != 0) value_error("give target_triangles or target_ratio, not both");
+                const double r = *target_ratio;
+                if (!(r >= 0.0 && r <= 1.0)) value_error("target_ratio must be in 0..1, got ", r);
+                opt.target_triangles = static_cast<std::size_t>(std::llround(r * static_cast<double>(t_count)));
+            } else {
+                if (target_triangles < 0) value_error("target_triangles must be >= 0, got ", target_triangles);
+                opt.target_triangles = static_cast<std::size_t>(target_triangles);
+            }
+            opt.target_error = target_error;
+            opt.importance_factor = importance_factor;
+            opt.weld_tolerance = weld_tolerance;
+            opt.border_weight = border_weight;
+            opt.keep_positions = keep_positions;
+            const float* wp = importance.is_none() ? nullptr : w.data();
+            py::gil_scoped_release release;
+            return simplify(p.data(), v_count, t.data(), t_count, wp, opt);
+        },
+        py::arg("positions"), py::arg("triangles"), py::arg("importance") = py::none(),
+        py::arg("target_triangles") = 0, py::arg("target_ratio") = py::none(),
+        py::arg("target_error") = std::numeric_limits<float>::infinity(), py::arg("importance_factor") = 0.0f,
+        py::arg("weld_tolerance") = 1e-6f, py::arg("border_weight") = 20.0f, py::arg("keep_positions") = false,
+        R"doc(simplify(positions, triangles, importance=None, target_triangles=0, target_ratio=None,
+         target_error=inf, importance_factor=0, weld_tolerance=1e-6, border_weight=20,
+         keep_positions=False) -> SimplifyResult
+
+Edge collapses by quadric error, cost x (1 + importance_factor x importance): the result's
+triangles use a subset of the input's vertices, so everything per vertex survives exactly
+(positions may move: result.positions).
+positions float32[V, 3]; triangles int[T, 3]; importance float32[V] in 0..1 (None: all 0).
+Stops at target_triangles (or round(target_ratio x T)) or before the first collapse whose error
+(world units) exceeds target_error, or when no allowed collapse is left. Vertices at one position
+(within weld_tolerance x diagonal) are one node: seams between them stay closed and slide only
+along themselves, open borders only along the border (held by planes of border_weight), no
+triangle flips, no non-manifold edges appear. keep_positions=False lets a collapse of two free
+vertices (off open borders) place the survivor where the error is least (result.positions);
+True keeps every vertex where it was.)doc");
+}
+
+}  // namespace facekeep::bind

@@ -1,0 +1,563 @@
+// Half-edge collapse simplification with quadric error and multiplicative importance.
+//
+// Based on: Garland & Heckbert 1997 (plane quadrics, optimal placement, a priority queue of
+// collapses), Hoppe 1999 / meshoptimizer's meshopt_simplify (collapses onto an existing
+// vertex's attributes, vertex kinds for seams and borders, a flip check per changed
+// triangle), the link condition of Dey et al. 1999 against non-manifold results.
+// Planes have weight 1 each, not their area (as Blender's Decimate): measured at ratio 0.1
+// against Blender's plain Decimate, area weights gave MakeHuman 2.0x its face error, unit
+// weights 1.0x.
+// Data flow: weld (Mesh) -> triangles on nodes, per-node triangle lists -> edge counts ->
+// quadrics (surface + border planes) -> locked / border nodes (edge counts per node) -> a
+// heap of nodes by their cheapest collapse -> pop, check it is allowed (else block that
+// target and re-evaluate), collapse, re-evaluate the survivor and its ring -> the live
+// triangles, over the caller's vertices.
+#include "facekeep/simplify.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include "check.h"
+#include "facekeep/mesh.h"
+
+namespace facekeep {
+namespace {
+
+constexpr double kMinTurnCos2 = 0.25882 * 0.25882;  // cos(75 degrees), squared
+constexpr double kMinSliver2 = 1e-6;                   // (2 x area / longest edge^2)^2 at least
+
+using D3 = std::array<double, 3>;
+
+D3 sub(const D3& a, const D3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+D3 cross(const D3& a, const D3& b) {
+    return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
+double dot(const D3& a, const D3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+// The symmetric 4x4 quadric of Garland & Heckbert: error(p) = p'Ap + 2b'p + c, with the
+// total weight (area) of its planes, so error / weight is a mean squared distance.
+struct Quadric {
+    double a00 = 0, a01 = 0, a02 = 0, a11 = 0, a12 = 0, a22 = 0, b0 = 0, b1 = 0, b2 = 0, c = 0, w = 0;
+
+    // the plane n.p + d = 0 (n unit length) with weight `weight`
+    static Quadric plane(const D3& n, double d, double weight) {
+        Quadric q;
+        q.a00 = weight * n[0] * n[0];
+        q.a01 = weight * n[0] * n[1];
+        q.a02 = weight * n[0] * n[2];
+        q.a11 = weight * n[1] * n[1];
+        q.a12 = weight * n[1] * n[2];
+        q.a22 = weight * n[2] * n[2];
+        q.b0 = weight * n[0] * d;
+        q.b1 = weight * n[1] * d;
+        q.b2 = weight * n[2] * d;
+        q.c = weight * d * d;
+        q.w = weight;
+        return q;
+    }
+    Quadric& operator+=(const Quadric& o) {
+        a00 += o.a00, a01 += o.a01, a02 += o.a02, a11 += o.a11, a12 += o.a12, a22 += o.a22;
+        b0 += o.b0, b1 += o.b1, b2 += o.b2, c += o.c, w += o.w;
+        return *this;
+    }
+    double eval(const D3& p) const {
+        const double x = p[0], y = p[1], z = p[2];
+        const double r = a00 * x * x + a11 * y * y + a22 * z * z + 2 * (a01 * x * y + a02 * x * z + a12 * y * z) +
+                         2 * (b0 * x + b1 * y + b2 * z) + c;
+        return r > 0 ? r : 0;
+    }
+};
+
+Quadric sum(const Quadric& a, const Quadric& b) {
+    Quadric q = a;
+    q += b;
+    return q;
+}
+
+// A 4-ary min-heap of nodes keyed by their best collapse's cost, with each node's place
+// kept, so a node's key is updated in place: one entry per node, never a stale one.
+class NodeHeap {
+public:
+    explicit NodeHeap(std::size_t n) : place_(n, kAbsent) {}
+    bool empty() const { return items_.empty(); }
+    bool contains(std::uint32_t node) const { return place_[node] != kAbsent; }
+    std::uint32_t top() const { return items_[0].node; }
+    void set(std::uint32_t node, float key) {
+        if (place_[node] == kAbsent) {
+            place_[node] = static_cast<std::uint32_t>(items_.size());
+            items_.push_back({key, node});
+            up(place_[node]);
+            return;
+        }
+        const std::uint32_t i = place_[node];
+        const float old = items_[i].key;
+        if (old == key) return;
+        items_[i].key = key;
+        if (before(items_[i], Item{old, node})) up(i);
+        else down(i);
+    }
+    void remove(std::uint32_t node) {
+        const std::uint32_t i = place_[node];
+        if (i == kAbsent) return;
+        place_[node] = kAbsent;
+        const Item last = items_.back();
+        items_.pop_back();
+        if (i == items_.size()) return;
+        items_[i] = last;
+        place_[last.node] = i;
+        up(i);
+        down(place_[last.node]);
+    }
+
+private:
+    struct Item {
+        float key;
+        std::uint32_t node;
+    };
+    static constexpr std::uint32_t kAbsent = 0xffffffffu;
+    // equal keys: the lower node first, so a run's result does not depend on the heap's history
+    static bool before(const Item& a, const Item& b) { return a.key < b.key || (a.key == b.key && a.node < b.node); }
+    void put(std::uint32_t i, const Item& it) {
+        items_[i] = it;
+        place_[it.node] = i;
+    }
+    void up(std::uint32_t i) {
+        const Item it = items_[i];
+        while (i > 0) {
+            const std::uint32_t parent = (i - 1) / 4;
+            if (!before(it, items_[parent])) break;
+            put(i, items_[parent]);
+            i = parent;
+        }
+        put(i, it);
+    }
+    void down(std::uint32_t i) {
+        const Item it = items_[i];
+        const std::size_t n = items_.size();
+        for (;;) {
+            const std::size_t first = 4 * static_cast<std::size_t>(i) + 1;
+            if (first >= n) break;
+            std::size_t best = first;
+            for (std::size_t c = first + 1; c < std::min(first + 4, n); ++c)
+                if (before(items_[c], items_[best])) best = c;
+            if (!before(items_[best], it)) break;
+            put(i, items_[best]);
+            i = static_cast<std::uint32_t>(best);
+        }
+        put(i, it);
+    }
+    std::vector<Item> items_;
+    std::vector<std::uint32_t> place_;
+};
+
+class Simplifier {
+public:
+    Simplifier(const float* positions, std::size_t vertex_count, const std::uint32_t* triangles,
+               std::size_t triangle_count, const float* importance, const SimplifyOptions& options)
+        : opt_(options),
+          mesh_(positions, vertex_count, triangles, triangle_count, options.weld_tolerance),
+          heap_(mesh_.node_count()) {
+        build(positions, triangles, triangle_count, importance);
+    }
+
+    SimplifyResult run() {
+        SimplifyResult out;
+        out.input_triangles = live_triangles_;
+        const double max_error = static_cast<double>(opt_.target_error);
+        while (live_triangles_ > opt_.target_triangles && !heap_.empty()) {
+            const std::uint32_t u = heap_.top();
+            const std::uint32_t v = target_[u];
+            const D3 p = placement(u, v);
+            const double error = collapse_error(u, v, p);
+            if (error > max_error) break;
+            if (!allowed(u, v, p)) {
+                blocked_[u].push_back(v);  // until u's neighbourhood changes
+                evaluate(u);
+                continue;
+            }
+            collapse(u, v, p);
+            ++out.collapses;
+            out.error = std::max(out.error, static_cast<float>(error));
+        }
+        const auto& node_of = mesh_.vertex_node();
+        out.positions = mesh_.positions();  // removed vertices as given, survivors where they went
+        for (std::size_t i = 0; i < mesh_.vertex_count(); ++i)
+            if (alive_[node_of[i]])
+                for (int k = 0; k < 3; ++k) out.positions[3 * i + k] = static_cast<float>(pos_[node_of[i]][k]);
+        const std::size_t t_count = tri_node_.size() / 3;
+        for (std::size_t t = 0; t < t_count; ++t)
+            if (tri_alive_[t]) {
+                for (int k = 0; k < 3; ++k) out.triangles.push_back(tri_vertex_[3 * t + k]);
+                out.source.push_back(static_cast<std::uint32_t>(t));
+            }
+        return out;
+    }
+
+private:
+    void build(const float* positions, const std::uint32_t* triangles, std::size_t t_count, const float* importance) {
+        const auto& node_of = mesh_.vertex_node();
+        const auto& first = mesh_.node_first_vertex();
+        const std::size_t n = mesh_.node_count();
+        pos_.resize(n);
+        for (std::size_t i = 0; i < n; ++i)
+            for (int k = 0; k < 3; ++k) pos_[i][k] = positions[3 * first[i] + k];
+        weight_.assign(n, 0.0f);
+        if (importance)
+            for (std::size_t v = 0; v < mesh_.vertex_count(); ++v)
+                weight_[node_of[v]] = std::max(weight_[node_of[v]], importance[v]);
+
+        tri_node_.resize(3 * t_count);
+        tri_vertex_.assign(triangles, triangles + 3 * t_count);
+        tri_alive_.assign(t_count, 0);
+        std::vector<std::uint32_t> degree(n, 0);
+        for (std::size_t t = 0; t < t_count; ++t) {
+            std::uint32_t a = node_of[triangles[3 * t]], b = node_of[triangles[3 * t + 1]],
+                          c = node_of[triangles[3 * t + 2]];
+            tri_node_[3 * t] = a, tri_node_[3 * t + 1] = b, tri_node_[3 * t + 2] = c;
+            if (a == b || b == c || a == c) continue;  // degenerate on welded positions: dropped
+            tri_alive_[t] = 1;
+            ++live_triangles_;
+            ++degree[a], ++degree[b], ++degree[c];
+        }
+        node_tris_.resize(n);
+        for (std::size_t i = 0; i < n; ++i) node_tris_[i].reserve(degree[i]);
+        for (std::size_t t = 0; t < t_count; ++t)
+            if (tri_alive_[t])
+                for (int k = 0; k < 3; ++k) node_tris_[tri_node_[3 * t + k]].push_back(static_cast<std::uint32_t>(t));
+
+        quadric_.assign(n, Quadric{});
+        for (std::size_t t = 0; t < t_count; ++t) {
+            if (!tri_alive_[t]) continue;
+            const D3 &p0 = pos_[tri_node_[3 * t]], &p1 = pos_[tri_node_[3 * t + 1]], &p2 = pos_[tri_node_[3 * t + 2]];
+            D3 nrm = cross(sub(p1, p0), sub(p2, p0));
+            const double len = std::sqrt(dot(nrm, nrm));
+            if (len <= 0) continue;  // zero area: no plane, no weight
+            for (auto& x : nrm) x /= len;
+            const Quadric q = Quadric::plane(nrm, -dot(nrm, p0), 1.0);
+            for (int k = 0; k < 3; ++k) quadric_[tri_node_[3 * t + k]] += q;
+        }
+
+        // edge kinds, per node from its own triangles: an edge in one triangle is an open
+        // border, in more than two non-manifold
+        locked_.assign(n, 0);
+        border_.assign(n, 0);
+        stamp_.assign(n, 0);
+        count_.assign(n, 0);
+        for (std::uint32_t x = 0; x < n; ++x) {
+            ++stamp_counter_;
+            ring_.clear();
+            for (std::uint32_t t : node_tris_[x])
+                for (int k = 0; k < 3; ++k) {
+                    const std::uint32_t y = tri_node_[3 * t + k];
+                    if (y == x) continue;
+                    if (stamp_[y] != stamp_counter_) {
+                        stamp_[y] = stamp_counter_;
+                        count_[y] = 0;
+                        ring_.push_back(y);
+                    }
+                    ++count_[y];
+                }
+            int borders = 0;
+            for (std::uint32_t y : ring_) {
+                if (count_[y] > 2) locked_[x] = 1;  // non-manifold edge: its vertices never move
+                if (count_[y] != 1) continue;
+                ++borders;
+                if (x < y)
+                    for (std::uint32_t t : node_tris_[x])
+                        if (contains(t, y)) add_border_plane(t, x, y);
+            }
+            if (borders > 0) border_[x] = 1;
+            if (borders != 0 && borders != 2) locked_[x] = 1;  // two borders meet here (a bow tie)
+        }
+        // free: off open borders and not locked, the vertices that may move off their place.
+        // A seam vertex may: its wedges share the node's position, so the seam stays closed
+        // wherever it goes (measured: holding seam vertices in place cost the victim 1.35x and
+        // Sydney 1.24x Blender's body error at ratio 0.1, free 1.14x and 0.95x).
+        free_.assign(n, 1);
+        for (std::uint32_t x = 0; x < n; ++x)
+            if (border_[x] || locked_[x]) free_[x] = 0;
+        alive_.assign(n, 1);
+        target_.assign(n, 0);
+        best_cost_.assign(n, 0.0);
+        blocked_.assign(n, {});
+        for (std::uint32_t x = 0; x < n; ++x) evaluate(x);
+    }
+
+    // The plane through border edge a-b, perpendicular to its triangle: holds the border.
+    void add_border_plane(std::uint32_t tri, std::uint32_t a, std::uint32_t b) {
+        const D3 &p0 = pos_[tri_node_[3 * tri]], &p1 = pos_[tri_node_[3 * tri + 1]], &p2 = pos_[tri_node_[3 * tri + 2]];
+        const D3 normal = cross(sub(p1, p0), sub(p2, p0));
+        const D3 edge = sub(pos_[b], pos_[a]);
+        D3 m = cross(edge, normal);
+        const double len = std::sqrt(dot(m, m));
+        if (len <= 0) return;
+        for (auto& x : m) x /= len;
+        const Quadric q = Quadric::plane(m, -dot(m, pos_[a]), static_cast<double>(opt_.border_weight));
+        quadric_[a] += q;
+        quadric_[b] += q;
+    }
+
+    double collapse_error(std::uint32_t u, std::uint32_t v, const D3& p) const {
+        const Quadric q = sum(quadric_[u], quadric_[v]);
+        return q.w > 0 ? std::sqrt(q.eval(p) / q.w) : 0.0;
+    }
+
+    // Where the survivor of u -> v goes: where Q_u + Q_v is least when both are free (not on
+    // an open border, not locked) and positions may move; else v stays (a half-edge collapse,
+    // the only kind a border or locked vertex takes part in).
+    D3 placement(std::uint32_t u, std::uint32_t v) const {
+        if (opt_.keep_positions || !free_[u] || !free_[v]) return pos_[v];
+        const Quadric q = sum(quadric_[u], quadric_[v]);
+        // solve A p = -b by Cramer's rule; a near-singular A (a flat or straight patch) has no
+        // single best point: then the best of the ends and the midpoint
+        const double a00 = q.a00, a01 = q.a01, a02 = q.a02, a11 = q.a11, a12 = q.a12, a22 = q.a22;
+        const double c00 = a11 * a22 - a12 * a12, c01 = a02 * a12 - a01 * a22, c02 = a01 * a12 - a02 * a11;
+        const double det = a00 * c00 + a01 * c01 + a02 * c02;
+        const double scale = a00 + a11 + a22;
+        if (std::fabs(det) > 1e-9 * scale * scale * scale) {
+            const double c11 = a00 * a22 - a02 * a02, c12 = a01 * a02 - a00 * a12, c22 = a00 * a11 - a01 * a01;
+            const double bx = -q.b0, by = -q.b1, bz = -q.b2;
+            D3 p = {(c00 * bx + c01 * by + c02 * bz) / det, (c01 * bx + c11 * by + c12 * bz) / det,
+                    (c02 * bx + c12 * by + c22 * bz) / det};
+            // a solution far outside the edge's neighbourhood is a numerical accident
+            const D3 mid = {(pos_[u][0] + pos_[v][0]) / 2, (pos_[u][1] + pos_[v][1]) / 2, (pos_[u][2] + pos_[v][2]) / 2};
+            const D3 half = sub(pos_[v], mid);
+            const D3 off = sub(p, mid);
+            if (dot(off, off) <= 4.0 * dot(half, half)) return p;
+        }
+        const D3 mid = {(pos_[u][0] + pos_[v][0]) / 2, (pos_[u][1] + pos_[v][1]) / 2, (pos_[u][2] + pos_[v][2]) / 2};
+        D3 best = pos_[v];
+        double e = q.eval(best);
+        for (const D3& c : {pos_[u], mid}) {
+            const double ec = q.eval(c);
+            if (ec < e) e = ec, best = c;
+        }
+        return best;
+    }
+
+    double cost(std::uint32_t u, std::uint32_t v, const D3& p) const {
+        const double e = sum(quadric_[u], quadric_[v]).eval(p);
+        return e * (1.0 + static_cast<double>(opt_.importance_factor) * std::max(weight_[u], weight_[v]));
+    }
+
+    // u's cheapest collapse that is not blocked, into the heap (or u out of it)
+    void evaluate(std::uint32_t u) {
+        if (!alive_[u] || locked_[u]) {
+            heap_.remove(u);
+            return;
+        }
+        ++stamp_counter_;
+        stamp_[u] = stamp_counter_;
+        for (std::uint32_t b : blocked_[u]) stamp_[b] = stamp_counter_;
+        double best = std::numeric_limits<double>::infinity();
+        std::uint32_t best_v = u;
+        for (std::uint32_t t : live_tris(u))
+            for (int k = 0; k < 3; ++k) {
+                const std::uint32_t y = tri_node_[3 * t + k];
+                if (stamp_[y] == stamp_counter_) continue;
+                stamp_[y] = stamp_counter_;
+                if (!free_[u] && free_[y]) continue;  // that collapse is y -> u, y's to offer
+                const double c = cost(u, y, placement(u, y));
+                if (c < best || (c == best && y < best_v)) best = c, best_v = y;
+            }
+        if (best_v == u) {
+            heap_.remove(u);
+            return;
+        }
+        target_[u] = best_v;
+        best_cost_[u] = best;
+        heap_.set(u, static_cast<float>(best));
+    }
+
+    // u's live triangles, dead ones dropped from its list
+    std::vector<std::uint32_t>& live_tris(std::uint32_t u) {
+        auto& list = node_tris_[u];
+        list.erase(std::remove_if(list.begin(), list.end(), [&](std::uint32_t t) { return !tri_alive_[t]; }),
+                   list.end());
+        return list;
+    }
+
+    bool contains(std::uint32_t t, std::uint32_t node) const {
+        return tri_node_[3 * t] == node || tri_node_[3 * t + 1] == node || tri_node_[3 * t + 2] == node;
+    }
+
+    int corner(std::uint32_t t, std::uint32_t node) const {
+        for (int k = 0; k < 3; ++k)
+            if (tri_node_[3 * t + k] == node) return k;
+        return -1;
+    }
+
+    // Whether u -> v keeps the surface's kind: seams and borders, manifoldness, orientation.
+    // Leaves the wedge map of the collapse in wedge_map_.
+    bool allowed(std::uint32_t u, std::uint32_t v, const D3& p) {
+        const auto& tris_u = live_tris(u);
+        // the triangles on edge u-v disappear; the wedges of u they hold map onto v's
+        wedge_map_.clear();
+        std::size_t on_edge = 0;
+        for (std::uint32_t t : tris_u) {
+            if (!contains(t, v)) continue;
+            ++on_edge;
+            const std::uint32_t wu = tri_vertex_[3 * t + corner(t, u)], wv = tri_vertex_[3 * t + corner(t, v)];
+            for (const auto& m : wedge_map_)
+                if (m.first == wu && m.second != wv) return false;  // u's corner would need two targets
+            wedge_map_.push_back({wu, wv});
+        }
+        if (on_edge == 0 || on_edge > 2) return false;
+        if (border_[u] ? on_edge != 1 : on_edge != 2) return false;  // a border vertex slides along its border only
+
+        // link condition: the common neighbours of u and v are exactly the edge triangles' third corners
+        ++stamp_counter_;
+        const std::uint32_t in_ring_u = stamp_counter_;
+        for (std::uint32_t t : tris_u)
+            for (int k = 0; k < 3; ++k) stamp_[tri_node_[3 * t + k]] = in_ring_u;
+        ++stamp_counter_;  // count each common neighbour once
+        std::size_t common = 0;
+        for (std::uint32_t t : live_tris(v))
+            for (int k = 0; k < 3; ++k) {
+                const std::uint32_t x = tri_node_[3 * t + k];
+                if (x == u || x == v || stamp_[x] != in_ring_u) continue;
+                ++common;
+                stamp_[x] = stamp_counter_;
+            }
+        if (common != on_edge) return false;
+
+        // every remaining corner of u has a target wedge
+        for (std::uint32_t t : tris_u) {
+            if (contains(t, v)) continue;
+            const std::uint32_t wu = tri_vertex_[3 * t + corner(t, u)];
+            bool mapped = false;
+            for (const auto& m : wedge_map_) mapped = mapped || m.first == wu;
+            if (!mapped) return false;
+        }
+        // no triangle that stays flips: u's moved to p, and v's when v moves too
+        if (flips(u, v, p)) return false;
+        if ((p[0] != pos_[v][0] || p[1] != pos_[v][1] || p[2] != pos_[v][2]) && flips(v, u, p)) return false;
+        return true;
+    }
+
+    // whether a triangle of x that does not hold y turns over when x moves to p
+    bool flips(std::uint32_t x, std::uint32_t y, const D3& p) {
+        const D3& px = pos_[x];
+        for (std::uint32_t t : live_tris(x)) {
+            if (contains(t, y)) continue;
+            const int k = corner(t, x);
+            const D3& a = pos_[tri_node_[3 * t + (k + 1) % 3]];
+            const D3& b = pos_[tri_node_[3 * t + (k + 2) % 3]];
+            const D3 before = cross(sub(a, px), sub(b, px));
+            if (dot(before, before) <= 0) continue;  // zero area before: no orientation to keep
+            const D3 after = cross(sub(a, p), sub(b, p));
+            // more than a right angle is a flip; the last 15 degrees before it are refused too,
+            // so that collapse after collapse cannot turn a triangle over step by step
+            const double d = dot(before, after);
+            if (d <= 0 || d * d < kMinTurnCos2 * dot(before, before) * dot(after, after)) return true;
+            // nor may it become a needle whose normal is noise (area below 1e-3 of its longest
+            // edge squared, a 0.06 degree sliver)
+            const D3 ab = sub(b, a), ap = sub(p, a), bp = sub(p, b);
+            const double longest = std::max({dot(ab, ab), dot(ap, ap), dot(bp, bp)});
+            if (dot(after, after) < kMinSliver2 * longest * longest) return true;
+        }
+        return false;
+    }
+
+    // u -> v with the survivor at p, after allowed(u, v, p)
+    void collapse(std::uint32_t u, std::uint32_t v, const D3& p) {
+        auto& tris_u = node_tris_[u];
+        for (std::uint32_t t : tris_u) {
+            if (contains(t, v)) {
+                tri_alive_[t] = 0;
+                --live_triangles_;
+                continue;
+            }
+            const int k = corner(t, u);
+            tri_node_[3 * t + k] = v;
+            for (const auto& m : wedge_map_)
+                if (m.first == tri_vertex_[3 * t + k]) {
+                    tri_vertex_[3 * t + k] = m.second;
+                    break;
+                }
+            node_tris_[v].push_back(t);
+        }
+        std::vector<std::uint32_t>().swap(tris_u);
+        std::vector<std::uint32_t>().swap(blocked_[u]);
+        quadric_[v] += quadric_[u];
+        pos_[v] = p;
+        alive_[u] = 0;
+        heap_.remove(u);
+
+        // the costs that changed: v's (its quadric grew) and its neighbours' collapses onto v;
+        // their neighbourhoods changed, so what was blocked is tried again
+        ring_.clear();
+        ++stamp_counter_;
+        stamp_[v] = stamp_counter_;
+        for (std::uint32_t t : live_tris(v))
+            for (int k = 0; k < 3; ++k) {
+                const std::uint32_t x = tri_node_[3 * t + k];
+                if (stamp_[x] == stamp_counter_) continue;
+                stamp_[x] = stamp_counter_;
+                ring_.push_back(x);
+            }
+        blocked_[v].clear();
+        evaluate(v);
+        for (std::uint32_t x : ring_) {
+            if (!alive_[x] || locked_[x]) continue;
+            if (target_[x] == u || target_[x] == v || !heap_.contains(x)) {
+                // its best collapse went away or got dearer, or it had none: look again
+                blocked_[x].clear();
+                evaluate(x);
+                continue;
+            }
+            // else only x -> v changed (x's other costs depend on quadrics and positions that did not)
+            if (!free_[x] && free_[v]) continue;
+            const double c = cost(x, v, placement(x, v));
+            if (c < best_cost_[x]) {
+                target_[x] = v;
+                best_cost_[x] = c;
+                heap_.set(x, static_cast<float>(c));
+            }
+        }
+    }
+
+    SimplifyOptions opt_;
+    Mesh mesh_;
+    NodeHeap heap_;
+    std::vector<D3> pos_;
+    std::vector<float> weight_;
+    std::vector<Quadric> quadric_;
+    std::vector<double> best_cost_;
+    std::vector<std::uint32_t> tri_node_, tri_vertex_;
+    std::vector<std::uint8_t> tri_alive_, alive_, locked_, border_, free_;
+    std::vector<std::vector<std::uint32_t>> node_tris_, blocked_;
+    std::vector<std::uint32_t> target_, stamp_, count_, ring_;
+    std::uint32_t stamp_counter_ = 0;
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> wedge_map_;
+    std::size_t live_triangles_ = 0;
+};
+
+}  // namespace
+
+SimplifyResult simplify(const float* positions, std::size_t vertex_count, const std::uint32_t* triangles,
+                        std::size_t triangle_count, const float* importance, const SimplifyOptions& options) {
+    using detail::fail;
+    if (vertex_count == 0) fail("positions is empty: a mesh needs at least one vertex");
+    for (std::size_t i = 0; i < 3 * triangle_count; ++i)
+        if (triangles[i] >= vertex_count)
+            fail("triangles[", i / 3, ", ", i % 3, "] = ", triangles[i], " is out of range for ", vertex_count,
+                 " vertices");
+    if (importance) {
+        detail::require_finite("importance", importance, vertex_count, 1);
+        for (std::size_t i = 0; i < vertex_count; ++i)
+            if (importance[i] < 0.0f || importance[i] > 1.0f)
+                fail("importance[", i, "] = ", importance[i], " is outside 0..1");
+    }
+    if (!(options.importance_factor >= 0.0f) || !std::isfinite(options.importance_factor) ||
+        options.importance_factor > 1e6f)
+        fail("importance_factor must be in 0..1e6, got ", options.importance_factor);
+    if (!(options.target_error >= 0.0f)) fail("target_error must be >= 0, got ", options.target_error);
+    if (!(options.border_weight >= 0.0f) || !std::isfinite(options.border_weight) || options.border_weight > 1e6f)
+        fail("border_weight must be in 0..1e6, got ", options.border_weight);
+    Simplifier s(positions, vertex_count, triangles, triangle_count, importance, options);
+    return s.run();
+}
+
+}  // namespace facekeep

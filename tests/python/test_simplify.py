@@ -1,0 +1,92 @@
+"""facekeep._native.simplify from Python: shapes, the vertex subset, budgets, clear errors."""
+import numpy as np
+import pytest
+
+
+def sphere(fk, seg=32, noise=0.01, seed=0):
+    rings = seg // 2
+    th = np.pi * np.arange(1, rings) / rings - np.pi / 2
+    ph = 2 * np.pi * np.arange(seg) / seg
+    t, p = np.meshgrid(th, ph, indexing="ij")
+    pos = np.c_[(np.cos(t) * np.cos(p)).ravel(), (np.cos(t) * np.sin(p)).ravel(), np.sin(t).ravel()]
+    pos = np.r_[[[0, 0, -1]], pos, [[0, 0, 1]]]
+    pos *= 1 + np.random.default_rng(seed).uniform(-noise, noise, (len(pos), 1))
+    top = len(pos) - 1
+    idx = lambda r, s: 1 + r * seg + (s % seg)  # noqa: E731
+    tris = []
+    for s in range(seg):
+        tris += [[0, idx(0, s + 1), idx(0, s)], [top, idx(rings - 2, s), idx(rings - 2, s + 1)]]
+    for r in range(rings - 2):
+        for s in range(seg):
+            a, b, c, d = idx(r, s), idx(r, s + 1), idx(r + 1, s), idx(r + 1, s + 1)
+            tris += [[a, b, d], [a, d, c]]
+    return pos.astype(np.float32), np.array(tris, np.int32)
+
+
+def test_ratio_subset_and_sources(fk):
+    pos, tris = sphere(fk)
+    r = fk.simplify(pos, tris, target_ratio=0.1)
+    assert r.triangles.dtype == np.int32 and r.triangles.shape[1] == 3
+    assert len(r.triangles) <= round(0.1 * len(tris)) and len(r.triangles) >= round(0.1 * len(tris)) - 2
+    assert r.input_triangles == len(tris) and r.collapses > 0 and r.error > 0
+    # every corner is an input vertex, every triangle one of the input's with moved corners
+    assert set(np.unique(r.triangles)) <= set(range(len(pos)))
+    assert r.source.shape == (len(r.triangles),) and len(np.unique(r.source)) == len(r.source)
+    assert r.positions.shape == pos.shape
+    kept = r.triangles
+    # the kept vertices' positions may move (optimal placement); the others are as given
+    gone = np.setdiff1d(np.arange(len(pos)), kept)
+    assert np.array_equal(r.positions[gone], pos[gone])
+
+
+def test_keep_positions_is_exact(fk):
+    pos, tris = sphere(fk)
+    r = fk.simplify(pos, tris, target_triangles=100, keep_positions=True)
+    assert np.array_equal(r.positions, pos)
+    assert len(r.triangles) <= 100
+
+
+def test_plain_is_independent_of_a_zero_importance(fk):
+    pos, tris = sphere(fk)
+    a = fk.simplify(pos, tris, target_ratio=0.2)
+    b = fk.simplify(pos, tris, np.zeros(len(pos), np.float32), target_ratio=0.2, importance_factor=30)
+    assert np.array_equal(a.triangles, b.triangles)
+
+
+def test_importance_spends_the_budget_where_it_is(fk):
+    pos, tris = sphere(fk, seg=48)
+    w = (pos[:, 0] > 0.5).astype(np.float32)  # one cap of the sphere
+    plain = fk.simplify(pos, tris, target_ratio=0.1)
+    weighted = fk.simplify(pos, tris, w, target_ratio=0.1, importance_factor=20)
+    in_cap = lambda r: np.isin(np.unique(r.triangles), np.flatnonzero(w)).sum()  # noqa: E731
+    assert in_cap(weighted) > 1.5 * in_cap(plain)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(target_triangles=-1), "target_triangles"),
+    (dict(target_ratio=1.5), "target_ratio"),
+    (dict(target_ratio=0.5, target_triangles=3), "not both"),
+    (dict(importance_factor=-1), "importance_factor"),
+    (dict(target_error=float("nan")), "target_error"),
+    (dict(border_weight=float("inf")), "border_weight"),
+    (dict(importance=np.full(4, 2.0, np.float32)), "importance"),
+    (dict(importance=np.zeros(3, np.float32)), "importance"),
+])
+def test_bad_arguments_are_named(fk, kwargs, message):
+    pos = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], np.float32)
+    tris = np.array([[0, 1, 2], [1, 3, 2]])
+    with pytest.raises(ValueError, match=message):
+        fk.simplify(pos, tris, **kwargs)
+
+
+def test_bad_meshes_are_refused(fk):
+    tris = np.array([[0, 1, 2]])
+    with pytest.raises(ValueError, match="positions"):
+        fk.simplify(np.array([[0, 0, np.nan], [1, 0, 0], [0, 1, 0]], np.float32), tris)
+    with pytest.raises(ValueError, match="out of range"):
+        fk.simplify(np.zeros((3, 3), np.float32), np.array([[0, 1, 3]]))
+    with pytest.raises(ValueError, match="empty"):
+        fk.simplify(np.zeros((0, 3), np.float32), np.zeros((0, 3), np.int32))
+    # no triangles: nothing to do, nothing returned
+    r = fk.simplify(np.zeros((3, 3), np.float32), np.zeros((0, 3), np.int32))
+    assert r.triangles.shape == (0, 3)
