@@ -22,7 +22,7 @@ from ..core import batch as core_batch
 from ..core import files
 from ..core.errors import FaceKeepError
 from ..core.settings import UP_AXES, Settings
-from . import export, write
+from . import export, lod, write
 from .compat import fix_numpy_bool
 from .job import DetectJob
 
@@ -112,6 +112,12 @@ def process(path, name, job, settings, out):
                 for o in objs:
                     write.add_decimate(o, settings.group_name, job["decimate"], height)
                 timings["decimate"] = round(time.perf_counter() - t, 4)
+            lods, lod_objects = None, []
+            if job.get("lods"):
+                t = time.perf_counter()
+                lods = lod.make_lods(bpy.context, objs, job["lods"], settings.group_name)
+                lod_objects = [bpy.data.objects[n] for r in lods["ratios"] for n in r["objects"]]
+                timings["lods"] = round(time.perf_counter() - t, 4)
             t = time.perf_counter()
             blend = out.target(name + ".blend")
             _save_blend(blend, out.atomic)
@@ -122,8 +128,8 @@ def process(path, name, job, settings, out):
                     write.write_weights_file(target, [(o.name, write.group_weights(o, settings.group_name))
                                                       for o in objs], settings.importance, atomic=out.atomic)
                 else:
-                    target = export.export_lod(bpy.context, objs, out.target(name + "." + fmt), fmt.upper(),
-                                               atomic=out.atomic)
+                    target = export.export_lod(bpy.context, objs + lod_objects, out.target(name + "." + fmt),
+                                               fmt.upper(), atomic=out.atomic)
                 outputs.append(target)
             timings["save"] = round(time.perf_counter() - t, 4)
     except BaseException:
@@ -140,7 +146,7 @@ def process(path, name, job, settings, out):
     return {"input": os.path.abspath(path), "name": name, "status": result.status, "message": result.message,
             "objects": per_object, "views": m.views, "renders": m.renders, "boxes": m.boxes,
             "confidence": m.confidence, "biased_max_score": m.biased_max_score, "metrics": m.to_dict(),
-            "seconds": timings, "settings": settings.to_dict(), "outputs": outputs}
+            "seconds": timings, "settings": settings.to_dict(), "outputs": outputs, "lods": lods}
 
 
 def _die_with(parent_pid):

@@ -8,14 +8,23 @@ material, as a glTF export would split it) and welded by position, so UV seams a
 borders stay closed and only slide along themselves (native/include/facekeep/simplify.h).
 """
 import dataclasses
+import json
+import re
+import time
 
-import bmesh
 import bpy
 import numpy as np
 
+from ..core import lod as core_lod
 from ..core.errors import FaceKeepError
+from . import write
 
 SUFFIX = "_LOD"
+# attribute data types -> (foreach field, values per element)
+_FIELDS = {"FLOAT": ("value", 1), "INT": ("value", 1), "BOOLEAN": ("value", 1), "INT8": ("value", 1),
+           "FLOAT_VECTOR": ("vector", 3), "FLOAT_COLOR": ("color", 4), "BYTE_COLOR": ("color", 4),
+           "FLOAT2": ("vector", 2), "INT32_2D": ("value", 2)}
+_DTYPES = {"INT": np.int32, "BOOLEAN": bool, "INT8": np.int32, "INT32_2D": np.int32}
 
 
 @dataclasses.dataclass
@@ -62,3 +71,250 @@ def wedges(mesh):
     vertex = loop_vert[first]
     return Wedges(vertex=vertex, loop=first, positions=co.reshape(-1, 3)[vertex],
                   triangles=wedge_of_loop.reshape(-1)[tri_loops].reshape(-1, 3), polygon=tri_poly)
+
+
+def lod_name(obj_name, k):
+    return f"{obj_name}{SUFFIX}{k}"
+
+
+def _attribute_values(attr, n):
+    field, width = _FIELDS[attr.data_type]
+    out = np.empty(n * width, _DTYPES.get(attr.data_type, np.float32))
+    attr.data.foreach_get(field, out)
+    return out.reshape(n, width) if width > 1 else out
+
+
+def _copy_attributes(src, dst, domain, index):
+    """dst's `domain` attributes from src's, element i of dst taking element index[i] of src.
+    UV maps are done by the caller (3.4 keeps them outside `attributes`); Blender's own
+    internal ones (names starting with '.', position, material_index, sharp_face) are skipped."""
+    skip = {"position", "material_index", "sharp_face", "sharp_edge", "UVMap"} | {u.name for u in src.uv_layers}
+    n_src = {"POINT": len(src.vertices), "FACE": len(src.polygons), "CORNER": len(src.loops),
+             "EDGE": len(src.edges)}[domain]
+    for attr in src.attributes:
+        if attr.domain != domain or attr.name.startswith(".") or attr.name in skip or attr.data_type not in _FIELDS:
+            continue
+        values = _attribute_values(attr, n_src)[index]
+        target = dst.attributes.get(attr.name) or dst.attributes.new(attr.name, attr.data_type, domain)
+        field, _ = _FIELDS[attr.data_type]
+        target.data.foreach_set(field, values.ravel())
+
+
+def _vertex_group_weights(mesh, count):
+    """(V, G) weights of every vertex group (0 where a vertex is not in it)."""
+    out = np.zeros((len(mesh.vertices), count), np.float32)
+    for v in mesh.vertices:
+        for g in v.groups:
+            if g.group < count:
+                out[v.index, g.group] = g.weight
+    return out
+
+
+def build_lod_mesh(obj, w, triangles, positions, name, source):
+    """A new mesh for obj: the wedges' triangles (wedge indices), positions (W, 3) object space,
+    source: the input triangle (index into w.triangles) each one was."""
+    src = obj.data
+    used_wedges = triangles.ravel()
+    verts_of_corner = w.vertex[used_wedges]
+    kept, new_index = np.unique(verts_of_corner, return_inverse=True)
+    # a vertex's wedges share one position (one welded node)
+    pos_of_vertex = np.empty((len(kept), 3), np.float32)
+    pos_of_vertex[new_index] = positions[used_wedges]
+    me = bpy.data.meshes.new(name)
+    faces = new_index.reshape(-1, 3)
+    me.from_pydata(pos_of_vertex.tolist(), [], faces.tolist())
+    src_loops = w.loop[used_wedges]  # the original corner whose data each new corner takes
+    for layer in src.uv_layers:
+        uv = np.empty(len(src.loops) * 2, np.float32)
+        layer.data.foreach_get("uv", uv)
+        new = me.uv_layers.new(name=layer.name)
+        new.data.foreach_set("uv", uv.reshape(-1, 2)[src_loops].ravel())
+    if src.uv_layers.active is not None and src.uv_layers.active.name in me.uv_layers:
+        me.uv_layers.active = me.uv_layers[src.uv_layers.active.name]
+    _copy_attributes(src, me, "POINT", kept)
+    _copy_attributes(src, me, "CORNER", src_loops)
+    polys = w.polygon[source]
+    _copy_attributes(src, me, "FACE", polys)
+    for field, dtype in (("material_index", np.int32), ("use_smooth", bool)):
+        vals = np.empty(len(src.polygons), dtype)
+        src.polygons.foreach_get(field, vals)
+        me.polygons.foreach_set(field, vals[polys])
+    for m in src.materials:
+        me.materials.append(m)
+    # seams and sharp edges of edges that survive between the same two vertices
+    flags = {}
+    for e in src.edges:
+        if e.use_seam or e.use_edge_sharp:
+            flags[tuple(sorted(e.vertices))] = (e.use_seam, e.use_edge_sharp)
+    if flags:
+        for e in me.edges:
+            a, b = kept[e.vertices[0]], kept[e.vertices[1]]
+            f = flags.get((min(a, b), max(a, b)))
+            if f:
+                e.use_seam, e.use_edge_sharp = f
+    for attr in ("use_auto_smooth", "auto_smooth_angle"):  # before 4.1
+        if hasattr(src, attr):
+            setattr(me, attr, getattr(src, attr))
+    me.validate(clean_customdata=False)
+    me.update()
+    return me, kept
+
+
+def _remove_object(o):
+    me = o.data if o.type == 'MESH' else None
+    bpy.data.objects.remove(o, do_unlink=True)
+    if me is not None and me.users == 0:
+        bpy.data.meshes.remove(me)
+
+
+def existing_lods(obj_name):
+    pattern = re.compile(re.escape(obj_name + SUFFIX) + r"\d+$")
+    return [o for o in bpy.data.objects if pattern.match(o.name) and o.get("facekeep_lod", {}).get("source") == obj_name]
+
+
+def lod_collection(context, character_name):
+    name = f"{character_name} LODs"
+    coll = bpy.data.collections.get(name)
+    if coll is None:
+        coll = bpy.data.collections.new(name)
+        context.scene.collection.children.link(coll)
+    elif coll.name not in context.scene.collection.children and not any(
+            coll.name in c.children for c in bpy.data.collections):
+        context.scene.collection.children.link(coll)
+    return coll
+
+
+def _landmarks(objects):
+    for o in objects:
+        info = o.get("facekeep")
+        try:
+            return json.loads(info["metrics_json"]).get("landmarks") or {}
+        except (TypeError, KeyError, ValueError):
+            continue
+    return {}
+
+
+def plan_lods(objects, group_name, ratios, factor=None, keep_positions=False, native=None):
+    """The LOD triangles of every object at every ratio, one simplification over the whole
+    character per ratio (so the budget moves between objects: the eyes, the head, the body).
+    Returns [(ratio, {object name: (wedges, triangles (t, 3) wedge indices, positions (W, 3)
+    object space, source triangles)})], plus stats per ratio."""
+    if native is None:
+        from .. import _native as native
+    factor = core_lod.IMPORTANCE_FACTOR if factor is None else factor
+    parts, start, world, tris, faces = [], 0, [], [], []
+    for o in objects:
+        w = wedges(o.data)
+        mw = np.array(o.matrix_world, np.float64)
+        world.append((w.positions @ mw[:3, :3].T + mw[:3, 3]).astype(np.float32))
+        tris.append(w.triangles + start)
+        faces.append(write.group_weights(o, group_name)[w.vertex])
+        parts.append((o, w, start, mw))
+        start += len(w.positions)
+    positions = np.concatenate(world)
+    triangles = np.concatenate(tris)
+    importance = core_lod.importance(positions, np.concatenate(faces), _landmarks(objects))
+    plans = []
+    for ratio in ratios:
+        t = time.perf_counter()
+        res = native.simplify(positions, triangles, importance, target_triangles=int(round(ratio * len(triangles))),
+                              importance_factor=factor, keep_positions=keep_positions)
+        seconds = time.perf_counter() - t
+        per_object = {}
+        owner = np.searchsorted([p[2] for p in parts], res.triangles[:, 0], side="right") - 1
+        for i, (o, w, s0, mw) in enumerate(parts):
+            mine = owner == i
+            local = res.positions[s0:s0 + len(w.positions)].astype(np.float64)
+            inv = np.linalg.inv(mw)
+            local = (local @ inv[:3, :3].T + inv[:3, 3]).astype(np.float32)
+            per_object[o.name] = (w, res.triangles[mine] - s0, local, res.source[mine] - _tri_offset(parts, i))
+        plans.append((ratio, per_object, {"triangles": int(len(res.triangles)), "input_triangles": int(len(triangles)),
+                                          "error": float(res.error), "seconds": round(seconds, 4)}))
+    return plans
+
+
+def _tri_offset(parts, i):
+    return int(sum(len(p[1].triangles) for p in parts[:i]))
+
+
+def _copy_shape_keys(obj, lod_obj, kept, moved):
+    keys = obj.data.shape_keys
+    if keys is None:
+        return
+    n = len(obj.data.vertices)
+    basis = np.empty(n * 3, np.float32)
+    obj.data.vertices.foreach_get("co", basis)
+    offset = moved - basis.reshape(-1, 3)[kept]  # where the LOD moved a vertex, its keys move along
+    made = {}
+    for kb in keys.key_blocks:
+        co = np.empty(n * 3, np.float32)
+        kb.data.foreach_get("co", co)
+        new = lod_obj.shape_key_add(name=kb.name, from_mix=False)
+        new.data.foreach_set("co", (co.reshape(-1, 3)[kept] + offset).ravel())
+        for attr in ("value", "slider_min", "slider_max", "vertex_group", "mute", "interpolation"):
+            setattr(new, attr, getattr(kb, attr))
+        made[kb.name] = new
+    for kb in keys.key_blocks:
+        if kb.relative_key is not None and kb.relative_key.name in made:
+            made[kb.name].relative_key = made[kb.relative_key.name]
+    lod_obj.data.shape_keys.use_relative = keys.use_relative
+
+
+def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
+    """`<object>_LOD<k>` for every character object and ratio (k = 1.. in the order given), in
+    the collection '<character> LODs' (the top parent of the first object); existing LODs of these objects are replaced. The
+    objects need the face group (run Detect Face first); an object without it gets LODs of
+    a plain simplification. Returns a report {ratio: {...}, objects: [names]}."""
+    ratios = tuple(ratios)
+    objects = [o for o in objects if o.type == 'MESH' and len(o.data.polygons)]
+    if not objects:
+        raise FaceKeepError("no mesh with faces to make LODs of")
+    plans = plan_lods(objects, group_name, ratios, factor)
+    for o in objects:
+        for old in existing_lods(o.name):
+            _remove_object(old)
+    root = objects[0]
+    while root.parent is not None:  # the character's name: its armature's, or the mesh's own
+        root = root.parent
+    coll = lod_collection(context, root.name)
+    report = {"ratios": [], "objects": []}
+    for k, (ratio, per_object, stats) in enumerate(plans, start=1):
+        made = []
+        for o in objects:
+            w, tri, local, source = per_object[o.name]
+            if len(tri) == 0:
+                continue
+            me, kept = build_lod_mesh(o, w, tri, local, lod_name(o.name, k), source)
+            lod = o.copy()
+            lod.data = me
+            lod.name = lod_name(o.name, k)
+            for key in ("facekeep",):
+                if key in lod:
+                    del lod[key]
+            for m in list(lod.modifiers):
+                if m.name == write.MODIFIER_NAME:
+                    lod.modifiers.remove(m)
+            # vertex groups: same names, same order, the kept vertices' weights
+            names = [g.name for g in o.vertex_groups]
+            if names:
+                weights = _vertex_group_weights(o.data, len(names))[kept]
+                for gi, gname in enumerate(names):
+                    vg = lod.vertex_groups.get(gname) or lod.vertex_groups.new(name=gname)
+                    col = weights[:, gi]
+                    for value in np.unique(col[col > 0]):
+                        vg.add(np.flatnonzero(col == value).tolist(), float(value), 'REPLACE')
+                if o.vertex_groups.active_index >= 0:
+                    lod.vertex_groups.active_index = o.vertex_groups.active_index
+            moved = np.empty((len(kept), 3), np.float32)
+            me.vertices.foreach_get("co", moved.ravel())
+            _copy_shape_keys(o, lod, kept, moved)
+            lod["facekeep_lod"] = {"source": o.name, "ratio": ratio, "level": k, "triangles": int(len(tri))}
+            for c in list(lod.users_collection):
+                c.objects.unlink(lod)
+            coll.objects.link(lod)
+            made.append(lod.name)
+            if progress:
+                progress(k, len(plans))
+        report["ratios"].append({"ratio": ratio, "level": k, "objects": made, **stats})
+    report["objects"] = [o.name for o in objects]
+    return report

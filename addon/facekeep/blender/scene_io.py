@@ -35,7 +35,8 @@ def character_objects(context, scope="ACTIVE_CHILDREN", names=None):
             raise FaceKeepError("no active object: select the character")
         objs = [active] if active.type == 'MESH' else []
         objs += [o for o in active.children_recursive if o.type == 'MESH']
-    objs = [o for o in objs if o.type == 'MESH']
+    # the LODs FaceKeep made (children of the same armature) are not part of the character
+    objs = [o for o in objs if o.type == 'MESH' and (names or "facekeep_lod" not in o)]
     if not objs:
         raise FaceKeepError("the selection holds no mesh object")
     for o in objs:

@@ -68,6 +68,14 @@ def _shard(text):
     return k, n
 
 
+def _lods(text):
+    from .lod import parse_ratios
+    try:
+        return parse_ratios(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"--lods: {exc}") from None
+
+
 def _ratios(text):
     try:
         values = tuple(float(x) for x in text.split(","))
@@ -128,6 +136,9 @@ def parser():
     det.add_argument("--objects", type=_csv("objects"), default=None, help="names of the character objects")
     det.add_argument("--decimate", type=float, default=None, metavar="RATIO", help="add the Decimate modifier")
     det.add_argument("--export", type=_csv("exports", EXPORTS), default=(), help="comma list of " + ",".join(EXPORTS))
+    det.add_argument("--lods", type=_lods, default=(), metavar="RATIOS",
+                     help="add <object>_LOD1, _LOD2, ... at these triangle ratios (e.g. 0.5,0.25,0.1) made by "
+                          "FaceKeep's simplifier to the .blend and the glb/fbx exports")
     det.add_argument("--jobs", type=int, default=1, help="Blender processes in parallel")
     det.add_argument("--shard", type=_shard, default=None, metavar="K/N", help="process inputs K, K+N, ... (K from 0)")
     add_settings_options(det)
@@ -406,7 +417,8 @@ def _run(args, blender, cli, log, t0, out, inputs, summary_path, inline=None):
     flag = {"signal": None}
     job = {"run_id": out.run_id, "coordinator_pid": os.getpid(), "output_dir": out.path,
            "protect": list(args.inputs), "settings": settings.to_dict(), "objects": args.objects,
-           "decimate": args.decimate, "export": list(args.export), "total": len(inputs)}
+           "decimate": args.decimate, "export": list(args.export), "lods": list(args.lods),
+           "total": len(inputs)}
     with tempfile.TemporaryDirectory(prefix="facekeep-run-") as job_dir, _stop_signals(flag):
         workers = _Workers(blender, cli, job_dir, job)
         in_process = inline is not None and len(pending) == 1

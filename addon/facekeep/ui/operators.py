@@ -168,6 +168,37 @@ class OBJECT_OT_facekeep_add_decimate(_CharacterOperator, bpy.types.Operator):
         return {'FINISHED'}
 
 
+class OBJECT_OT_facekeep_make_lods(_CharacterOperator, bpy.types.Operator):
+    """Make <object>_LOD1, _LOD2, ... copies at the panel's ratios with FaceKeep's simplifier,
+    which spends the triangles where the face group says (vertex groups, shape keys, UVs and
+    modifiers carried over); re-running replaces them"""
+    bl_idname = "object.facekeep_make_lods"
+    bl_label = "Make LODs"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def run(self, context, objects):
+        from ..blender import lod
+        from ..core import lod as core_lod
+        props = context.scene.facekeep
+        try:
+            ratios = core_lod.parse_ratios(props.lod_ratios)
+        except ValueError as exc:
+            raise FaceKeepError(str(exc)) from None
+        missing = [o.name for o in objects if props.group_name not in o.vertex_groups]
+        if missing:
+            raise FaceKeepError(f"no '{props.group_name}' group on {', '.join(missing)}: run Detect Face first")
+        wm = context.window_manager
+        wm.progress_begin(0, len(ratios))
+        try:
+            report = lod.make_lods(context, objects, ratios, props.group_name,
+                                   progress=lambda k, n: wm.progress_update(k))
+        finally:
+            wm.progress_end()
+        counts = ", ".join(f"{r['ratio']:g}: {r['triangles']}" for r in report["ratios"])
+        self.report({'INFO'}, f"FaceKeep: LODs of {len(objects)} object(s), triangles {counts}")
+        return {'FINISHED'}
+
+
 class OBJECT_OT_facekeep_review(bpy.types.Operator):
     """Show the FaceKeep weights in Weight Paint mode to inspect and touch them up"""
     bl_idname = "object.facekeep_review"
@@ -221,7 +252,8 @@ class OBJECT_OT_facekeep_export_lod(_CharacterOperator, bpy.types.Operator, Expo
         return {'FINISHED'}
 
 
-classes = (OBJECT_OT_facekeep_detect, OBJECT_OT_facekeep_add_decimate, OBJECT_OT_facekeep_review,
+classes = (OBJECT_OT_facekeep_detect, OBJECT_OT_facekeep_add_decimate, OBJECT_OT_facekeep_make_lods,
+           OBJECT_OT_facekeep_review,
            OBJECT_OT_facekeep_export_weights, OBJECT_OT_facekeep_export_lod)
 
 
@@ -230,6 +262,7 @@ def menu_func(self, context):
     layout.separator()
     layout.operator(OBJECT_OT_facekeep_detect.bl_idname, icon='USER')
     layout.operator(OBJECT_OT_facekeep_add_decimate.bl_idname)
+    layout.operator(OBJECT_OT_facekeep_make_lods.bl_idname)
     layout.operator(OBJECT_OT_facekeep_review.bl_idname)
 
 

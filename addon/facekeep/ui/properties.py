@@ -59,6 +59,10 @@ class FaceKeepSettings(bpy.types.PropertyGroup):
         **{"cascade_" + key.lower(): BoolProperty(name=label, default=CASCADE_FILES[key] in Settings().cascades)
            for key, label in (("ALT2", "Haar alt2"), ("DEFAULT", "Haar default"), ("ALT", "Haar alt"),
                               ("LBP_IMPROVED", "LBP improved"), ("LBP", "LBP"))},
+        "lod_ratios": StringProperty(
+            name="LOD Ratios", default="0.5,0.25,0.1",
+            description="Make LODs: the share of the triangles each LOD keeps, comma-separated; "
+                        "object_LOD1 gets the first"),
         "scope": EnumProperty(
             name="Character", items=[("ACTIVE_CHILDREN", "Active + Children",
                                       "The active object and its mesh children (an armature's meshes)"),

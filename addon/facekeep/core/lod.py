@@ -1,0 +1,91 @@
+"""What the LOD simplifier reads: per-vertex importance from what the detection knows.
+
+The curve (documented in the README, "LODs"):
+
+- eyes, nose tip and mouth: 1.0 within CORE_RADIUS x the eye distance of each landmark, a
+  smoothstep down to 0 at twice that (the features people look at first: the eye openings,
+  the nose tip, the lips);
+- the rest of the face: FACE_LEVEL x the detection's weight (the face group: 1 on the face,
+  its own geodesic falloff into the head, settings `grow` and `smooth_iterations`);
+- everything else 0, so a tight region costs the body little.
+
+Where the numbers come from: the eye distance is the scale every face brings with it
+(landmarks from BlazeFace, projected on the surface, the median over the agreeing views).
+CORE_RADIUS, FACE_LEVEL and IMPORTANCE_FACTOR were swept on MakeHuman alone at ratio 0.1
+(CORE_RADIUS 0.25/0.35, FACE_LEVEL 0.2/0.5, factor 30/50/70/100/300; face-box, eyes-nose-
+mouth and body mean error against Blender's plain Decimate at the same triangle count) and
+reported on the victim, which was not looked at while choosing:
+    MakeHuman (swept)   face 0.65  eyes-nose-mouth 0.52  face max 1.13  body 1.30
+    victim (held out)   face 0.59  eyes-nose-mouth 0.43  face max 1.16  body 1.19
+A larger factor buys the features more (MakeHuman at 300: eyes-nose-mouth 0.37) for much
+more body error (1.63); the MakeHuman eyes alone (two high-poly eyeballs) are 7 % of its
+triangles. Without landmarks (cascades only) the importance is the face group alone.
+"""
+import numpy as np
+
+CORE_LANDMARKS = ("right_eye", "left_eye", "nose_tip", "mouth")
+CORE_RADIUS = 0.25
+FACE_LEVEL = 0.2
+# the simplifier's cost factor: cost x (1 + IMPORTANCE_FACTOR x importance)
+IMPORTANCE_FACTOR = 50.0
+# the evaluation's eyes-nose-mouth region: within this many eye distances of those landmarks
+# (fixed, independent of CORE_RADIUS, so a change of the curve cannot move the yardstick)
+FEATURE_RADIUS = 0.25
+
+
+def smoothstep(x):
+    t = np.clip(x, 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+def core_weights(positions, landmarks, radius=None):
+    """1 near the eyes, nose tip and mouth, smoothstep to 0 at 2 x radius x eye distance
+    (radius: CORE_RADIUS); all 0 when the landmarks are missing. positions (V, 3); landmarks:
+    name -> {position}."""
+    pts = {k: np.asarray(landmarks[k]["position"], np.float64) for k in CORE_LANDMARKS
+           if k in (landmarks or {}) and "position" in landmarks[k]}
+    out = np.zeros(len(positions), np.float32)
+    if "right_eye" not in pts or "left_eye" not in pts:
+        return out
+    eyes = float(np.linalg.norm(pts["right_eye"] - pts["left_eye"]))
+    if not np.isfinite(eyes) or eyes <= 0:
+        return out
+    r = (CORE_RADIUS if radius is None else radius) * eyes
+    p = np.asarray(positions, np.float64)
+    for c in pts.values():
+        d = np.linalg.norm(p - c, axis=1)
+        out = np.maximum(out, smoothstep(2.0 - d / r).astype(np.float32))
+    return out
+
+
+def importance(positions, face_weights, landmarks=None):
+    """The simplifier's importance in [0, 1] per vertex (the curve above)."""
+    face = np.clip(np.asarray(face_weights, np.float32), 0.0, 1.0)
+    if not face.any():
+        return np.zeros_like(face)
+    core = core_weights(positions, landmarks)
+    if not core.any():
+        return face
+    # the core only where the detection put the face (a landmark disc never reaches the ears'
+    # back or the hair behind the face)
+    return np.maximum(FACE_LEVEL * face, core * (face > 0)).astype(np.float32)
+
+
+def feature_region(positions, landmarks):
+    """The evaluation's eyes-nose-mouth vertices: within FEATURE_RADIUS eye distances of those
+    landmarks (an empty mask without them)."""
+    return core_weights(positions, landmarks, FEATURE_RADIUS) >= 1.0
+
+
+def parse_ratios(text):
+    """'0.5,0.25,0.1' -> (0.5, 0.25, 0.1): each in (0, 1), in the order given."""
+    try:
+        ratios = tuple(float(x) for x in str(text).split(",") if x.strip())
+    except ValueError:
+        raise ValueError(f"LOD ratios must be numbers separated by commas, got {text!r}") from None
+    if not ratios:
+        raise ValueError("give at least one LOD ratio")
+    bad = [r for r in ratios if not (0.0 < r < 1.0)]
+    if bad:
+        raise ValueError(f"LOD ratios must lie between 0 and 1 (exclusive), got {bad[0]}")
+    return ratios

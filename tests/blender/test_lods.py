@@ -1,0 +1,220 @@
+"""Make LODs (object.facekeep_make_lods) and `detect --lods`: names, triangle counts within
+5 % of the ratio, and what a kept vertex carries over bit for bit (vertex groups, shape-key
+offsets, UVs, a custom attribute); the Armature modifier still deforms the LOD with the same
+pose; re-running replaces the LODs; bad ratios and a missing face group
+are clear errors; the batch flag writes the LODs into the .blend and the glb."""
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+
+import bpy
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import fkt  # noqa: E402
+
+from facekeep.blender import lod, write  # noqa: E402
+
+RATIOS = (0.5, 0.25, 0.1)
+
+
+def character():
+    """A rigged, UV-mapped, shape-keyed head on a body: 2 objects, an armature with two bones."""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    fkt.register()
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24, radius=0.12, location=(0, 0, 1.6))
+    head = bpy.context.active_object
+    head.name = "Head"
+    bpy.ops.mesh.primitive_cylinder_add(vertices=48, radius=0.2, depth=1.2, location=(0, 0, 0.8))
+    body = bpy.context.active_object
+    body.name = "Body"
+    bpy.ops.object.select_all(action='DESELECT')
+    bpy.ops.object.armature_add(location=(0, 0, 0))
+    arm = bpy.context.active_object
+    bpy.ops.object.mode_set(mode='EDIT')
+    root = arm.data.edit_bones[0]
+    root.name, root.head, root.tail = "Spine", (0, 0, 0.2), (0, 0, 1.4)
+    neck = arm.data.edit_bones.new("Neck")
+    neck.head, neck.tail, neck.parent = (0, 0, 1.4), (0, 0, 1.8), root
+    bpy.ops.object.mode_set(mode='OBJECT')
+    for o, bone in ((head, "Neck"), (body, "Spine")):
+        o.parent = arm
+        m = o.modifiers.new("Armature", 'ARMATURE')
+        m.object = arm
+        vg = o.vertex_groups.new(name=bone)
+        vg.add(list(range(len(o.data.vertices))), 1.0, 'REPLACE')
+        co = np.empty(len(o.data.vertices) * 3, np.float32)
+        o.data.vertices.foreach_get("co", co)
+        co = co.reshape(-1, 3)
+        # a weight that varies per vertex, to see each kept vertex keep its own
+        other = o.vertex_groups.new(name="Detail")
+        for i in range(len(co)):
+            other.add([i], float(i % 97) / 96.0, 'REPLACE')
+        a = o.data.attributes.new("orig_index", 'INT', 'POINT')
+        a.data.foreach_set("value", np.arange(len(co), dtype=np.int32))
+        o.shape_key_add(name="Basis")
+        k = o.shape_key_add(name="Puff")
+        k.data.foreach_set("co", (co * 1.1).ravel())
+        o.data.uv_layers.new(name="UVMap")
+    # the "face": the front of the head
+    hco = np.array([v.co for v in head.data.vertices])
+    write.set_group(head, "FaceKeep", np.clip(-hco[:, 1] / 0.12, 0, 1).astype(np.float32))
+    write.set_group(body, "FaceKeep", np.zeros(len(body.data.vertices), np.float32))
+    bpy.ops.object.select_all(action='DESELECT')
+    bpy.context.view_layer.objects.active = arm
+    arm.select_set(True)
+    return arm, head, body
+
+
+def triangles(me):
+    me.calc_loop_triangles()
+    return len(me.loop_triangles)
+
+
+def test_names_counts_and_carried_data():
+    arm, head, body = character()
+    res = bpy.ops.object.facekeep_make_lods()
+    fkt.check(res == {'FINISHED'}, f"operator: {res}")
+    coll = bpy.data.collections.get("Armature LODs")
+    fkt.check(coll is not None and len(coll.objects) == 6, f"the LOD collection: {[c.name for c in bpy.data.collections]}")
+    total = triangles(head.data) + triangles(body.data)
+    for k, ratio in enumerate(RATIOS, start=1):
+        lods = [bpy.data.objects.get(lod.lod_name(o.name, k)) for o in (head, body)]
+        fkt.check(all(lods), f"LOD{k} objects exist: {[o.name for o in bpy.data.objects]}")
+        if not all(lods):
+            continue
+        n = sum(triangles(o.data) for o in lods)
+        fkt.check(abs(n - ratio * total) <= 0.05 * ratio * total, f"LOD{k}: {n} triangles for ratio {ratio} of {total}")
+        for src, dst in zip((head, body), lods):
+            orig = np.empty(len(dst.data.vertices), np.int32)
+            dst.data.attributes["orig_index"].data.foreach_get("value", orig)
+            # groups: same names, each kept vertex its own weights
+            fkt.check([g.name for g in dst.vertex_groups] == [g.name for g in src.vertex_groups],
+                      f"{dst.name}: groups {[g.name for g in dst.vertex_groups]}")
+            sw = write.group_weights(src, "Detail")
+            dw = write.group_weights(dst, "Detail")
+            fkt.check(np.array_equal(sw[orig], dw), f"{dst.name}: Detail weights differ on kept vertices")
+            # shape keys: the same offset from the basis per kept vertex
+            keys = dst.data.shape_keys
+            fkt.check(keys is not None and [b.name for b in keys.key_blocks] == ["Basis", "Puff"],
+                      f"{dst.name}: shape keys")
+            if keys is not None:
+                def offset(me, name, count):
+                    a, b = np.empty(count * 3, np.float32), np.empty(count * 3, np.float32)
+                    me.shape_keys.key_blocks[name].data.foreach_get("co", a)
+                    me.shape_keys.key_blocks["Basis"].data.foreach_get("co", b)
+                    return (a - b).reshape(-1, 3)
+                so = offset(src.data, "Puff", len(src.data.vertices))[orig]
+                do = offset(dst.data, "Puff", len(dst.data.vertices))
+                fkt.check(np.abs(so - do).max() < 1e-6, f"{dst.name}: Puff offsets differ by {np.abs(so - do).max()}")
+            # every LOD corner's UV is a UV the same vertex has in the original
+            suv = np.empty(len(src.data.loops) * 2, np.float32)
+            src.data.uv_layers[0].data.foreach_get("uv", suv)
+            svert = np.empty(len(src.data.loops), np.int64)
+            src.data.loops.foreach_get("vertex_index", svert)
+            have = {(int(v), float(u), float(w)) for v, u, w in zip(svert, suv[0::2], suv[1::2])}
+            duv = np.empty(len(dst.data.loops) * 2, np.float32)
+            dst.data.uv_layers[0].data.foreach_get("uv", duv)
+            dvert = np.empty(len(dst.data.loops), np.int64)
+            dst.data.loops.foreach_get("vertex_index", dvert)
+            bad = sum((int(orig[v]), float(u), float(w)) not in have for v, u, w in zip(dvert, duv[0::2], duv[1::2]))
+            fkt.check(bad == 0, f"{dst.name}: {bad} corners with a UV their vertex never had")
+            fkt.check(dst.parent == src.parent and any(m.type == 'ARMATURE' and m.object == arm for m in dst.modifiers),
+                      f"{dst.name}: parent / Armature modifier not carried")
+            fkt.check(write.MODIFIER_NAME not in dst.modifiers and "facekeep" not in dst, f"{dst.name}: FaceKeep data copied")
+    # the face gets more of the head's budget than a plain simplification gives it
+    lod3 = bpy.data.objects[lod.lod_name("Head", 3)]
+    orig = np.empty(len(lod3.data.vertices), np.int32)
+    lod3.data.attributes["orig_index"].data.foreach_get("value", orig)
+    front = np.array([head.data.vertices[i].co.y < 0 for i in orig])
+    fkt.check(front.mean() > 0.6, f"Head_LOD3: {front.mean():.2f} of its vertices on the face side")
+
+
+def test_armature_deforms_the_lod():
+    arm, head, body = character()
+    bpy.ops.object.facekeep_make_lods()
+    lod1 = bpy.data.objects[lod.lod_name("Head", 1)]
+    pb = arm.pose.bones["Neck"]
+    pb.rotation_mode = 'XYZ'
+    pb.rotation_euler = (math.radians(40), 0, 0)
+    bpy.context.view_layer.update()
+    dg = bpy.context.evaluated_depsgraph_get()
+
+    def world(o):
+        ev = o.evaluated_get(dg)
+        me = ev.to_mesh()
+        co = np.array([ev.matrix_world @ v.co for v in me.vertices])
+        ev.to_mesh_clear()
+        return co
+    orig = np.empty(len(lod1.data.vertices), np.int32)
+    lod1.data.attributes["orig_index"].data.foreach_get("value", orig)
+    rest = np.array([lod1.matrix_world @ v.co for v in lod1.data.vertices])
+    posed = world(lod1)
+    src_rest = np.array([head.matrix_world @ v.co for v in head.data.vertices])[orig]
+    src_posed = world(head)[orig]
+    # the same rigid rotation: each kept vertex moves as its original does (up to its own LOD offset)
+    fkt.check(np.linalg.norm(posed - rest, axis=1).max() > 0.05, "the posed LOD did not move")
+    moved = (posed - rest) - (src_posed - src_rest)
+    fkt.check(np.abs(moved).max() < 0.02, f"LOD and original move differently: {np.abs(moved).max():.4f}")
+
+
+def test_rerun_replaces():
+    arm, head, body = character()
+    bpy.ops.object.facekeep_make_lods()
+    before = sorted(o.name for o in bpy.data.objects)
+    bpy.context.scene.facekeep.lod_ratios = "0.3"
+    bpy.ops.object.facekeep_make_lods()
+    names = sorted(o.name for o in bpy.data.objects if "_LOD" in o.name)
+    fkt.check(names == ["Body_LOD1", "Head_LOD1"], f"after re-running with one ratio: {names} (before {before})")
+    fkt.check(not any(n.endswith(".001") for n in (o.name for o in bpy.data.objects)), "duplicate names")
+
+
+def cancelled_with(text):
+    """Run Make LODs; True when it stopped with an error report holding text (in the background
+    an operator's error report comes back as a RuntimeError)."""
+    try:
+        res = bpy.ops.object.facekeep_make_lods()
+    except RuntimeError as exc:
+        return text in str(exc) and "Traceback" not in str(exc)
+    return res == {'CANCELLED'} and text is None
+
+
+def test_bad_input_is_a_clear_error():
+    arm, head, body = character()
+    bpy.context.scene.facekeep.lod_ratios = "0.5,2"
+    fkt.check(cancelled_with("between 0 and 1"), "ratio 2")
+    bpy.context.scene.facekeep.lod_ratios = "0.5"
+    head.vertex_groups.remove(head.vertex_groups["FaceKeep"])
+    fkt.check(cancelled_with("run Detect Face first"), "no face group")
+    fkt.check(not any("_LOD" in o.name for o in bpy.data.objects), "LODs made anyway")
+
+
+def test_batch_flag():
+    with tempfile.TemporaryDirectory() as tmp:
+        src = os.path.join(fkt.SAMPLES, "victim.blend")
+        out = os.path.join(tmp, "out")
+        cmd = [bpy.app.binary_path, "--background", "--factory-startup", "--disable-autoexec", "--python",
+               os.path.join(fkt.ROOT, "addon", "cli.py"), "--", "detect", src, "--output-dir", out,
+               "--lods", "0.5,0.25,0.1", "--export", "glb", "--max-level", "0", "--resolution", "256",
+               "--no-refine"]
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+        fkt.check(p.returncode == 0, f"detect --lods: exit {p.returncode}: {p.stderr[-800:]}")
+        report = json.load(open(os.path.join(out, "victim.report.json")))
+        fkt.check([r["ratio"] for r in report["lods"]["ratios"]] == [0.5, 0.25, 0.1], f"report: {report.get('lods')}")
+        bpy.ops.wm.open_mainfile(filepath=os.path.join(out, "victim.blend"))
+        names = sorted(o.name for o in bpy.data.objects if o.type == 'MESH')
+        fkt.check(names == ["Victim", "Victim_LOD1", "Victim_LOD2", "Victim_LOD3"], f"objects in the .blend: {names}")
+        bpy.ops.wm.read_homefile(use_empty=True)
+        from facekeep.blender.compat import fix_numpy_bool
+        fix_numpy_bool()  # Debian's glTF importer uses np.bool, gone in NumPy 1.24
+        bpy.ops.import_scene.gltf(filepath=os.path.join(out, "victim.glb"))
+        got = sorted(o.name for o in bpy.data.objects if o.type == 'MESH')
+        fkt.check(got == names, f"meshes in the glb: {got}")
+        bad = subprocess.run(cmd[:-7] + ["--lods", "0,0.5"], capture_output=True, text=True, timeout=300)
+        fkt.check(bad.returncode == 2 and "--lods" in bad.stderr, f"--lods 0,0.5: exit {bad.returncode} {bad.stderr[-300:]}")
+
+
+fkt.run_tests(globals())
