@@ -1,6 +1,6 @@
 """The evaluation command on the MakeHuman body, the MORSE victim and Mr. Fixit (the
 negative) at one ratio: detection precision/recall, FaceKeep's face against plain
-Decimate's, the negative's check, and a self-contained HTML report."""
+Decimate's, FaceKeep's simplifier against both, the negative's check, and a self-contained HTML report."""
 import json
 import os
 import subprocess
@@ -36,6 +36,15 @@ for name in ("makehuman", "victim"):
     fkt.check(keep["face_image_error"] < plain["face_image_error"],
               f"{name}: face image error {keep['face_image_error']} < plain {plain['face_image_error']}")
     fkt.check(len(s["tradeoff"]["rows"]) >= 3, f"{name}: the trade-off table is there")
+    simp = r["simplifier"]
+    fkt.check(abs(simp["triangles"] - plain["triangles"]) <= 0.02 * plain["triangles"],
+              f"{name}: the simplifier's LOD has plain's budget ({plain['triangles']} / {simp['triangles']})")
+    fkt.check(simp["face_error"]["mean"] < plain["face_error"]["mean"]
+              and simp["body_error"]["mean"] < keep["body_error"]["mean"],
+              f"{name}: simplifier face {simp['face_error']['mean']:.3g} < plain's, body {simp['body_error']['mean']:.3g} "
+              f"< FaceKeep Decimate's {keep['body_error']['mean']:.3g}")
+    fkt.check("features_error" in simp and "face_image_error_textured" in simp and s.get("verdict"),
+              f"{name}: eyes-nose-mouth error, textured image error and the verdict are reported")
 neg = samples["mrfixit"]["detection"]
 fkt.check(neg["status"] == "no_face" or neg["confidence"] < 0.25,
           f"mrfixit: no face, or confidence below 0.25 ({neg['status']}, {neg['confidence']})")

@@ -19,10 +19,11 @@ from mathutils.bvhtree import BVHTree
 
 from ..core import batch as core_batch
 from ..core import files
+from ..core import lod as core_lod
 from ..core import report as rep
 from ..core.errors import FaceKeepError
 from ..core.images import heat_colors, ssim
-from . import scene_io, write
+from . import lod, scene_io, write
 from .job import DetectJob
 from .render import BlenderRenderer
 
@@ -79,15 +80,42 @@ def _decimate(objects, mode, ratio, settings, height, strength=None):
     return remove
 
 
-def _measure(objects, pos, inside, height, renderer=None, closeup=None, original=None, crop=None):
+def _simplified(objects, group_name, triangles):
+    """Swap FaceKeep's simplifier LOD (about `triangles` over all objects) into the objects'
+    meshes; returns a function that puts the originals back and removes the LOD meshes."""
+    total = sum(len(lod.wedges(o.data).triangles) for o in objects)
+    (ratio, per_object, stats), = lod.plan_lods(objects, group_name, [min(1.0, triangles / max(total, 1))])
+    swapped = []
+    for o in objects:
+        w, tri, local, source = per_object[o.name]
+        if len(tri):
+            me, _ = lod.build_lod_mesh(o, w, tri, local, o.data.name + "_eval_lod", source)
+            swapped.append((o, o.data, me))
+            o.data = me
+
+    def restore():
+        for o, original, me in swapped:
+            o.data = original
+            bpy.data.meshes.remove(me)
+    restore.seconds = stats["seconds"]
+    return restore
+
+
+def _measure(objects, pos, inside, height, renderer=None, closeup=None, original=None, crop=None, features=None,
+             textured=None):
     lod_pos, _, lod_tris = scene_io.world_arrays(objects)
     d = _distances(pos, lod_pos, lod_tris)
     out = {"triangles": int(len(lod_tris)), "face_error": rep.error_stats(d[inside], height),
            "body_error": rep.error_stats(d[~inside], height)}
+    if features is not None and features.any():
+        out["features_error"] = rep.error_stats(d[features], height)
     image = None
     if renderer is not None:
         image = renderer.render(FRONT, "shading", closeup).image
         out["face_image_error"] = round(1.0 - ssim(original[crop], image[crop]), 4)
+        if textured is not None:
+            tex = renderer.render(FRONT, "realistic", closeup).image
+            out["face_image_error_textured"] = round(1.0 - ssim(textured[crop], tex[crop]), 4)
     return out, image
 
 
@@ -133,26 +161,43 @@ def evaluate_sample(name, entry, path, settings, ratios):
             return sample, pictures
         det["quality"] = rep.detection_quality(pos, nor, weights, box)
         inside = rep.inside_box(pos, box)
+        features = core_lod.feature_region(pos, result.metrics.landmarks)
+        det["feature_vertices"] = int(features.sum())
         closeup = _face_frame(box)
         original = renderer.render(FRONT, "shading", closeup)
+        textured = renderer.render(FRONT, "realistic", closeup).image
         crop = _crop(original, box, original.image.shape)
         for ratio in ratios:
             row = {"ratio": ratio}
             imgs = [original.image]
-            for mode in ("plain", "facekeep"):
-                remove = _decimate(objects, mode, ratio, settings, height)
+            for mode in ("plain", "facekeep", "simplifier"):
+                t = time.perf_counter()
+                if mode == "simplifier":  # at the triangle count plain Decimate reached
+                    remove = _simplified(objects, settings.group_name, row["plain"]["triangles"])
+                else:
+                    remove = _decimate(objects, mode, ratio, settings, height)
                 try:
-                    row[mode], img = _measure(objects, pos, inside, height, renderer, closeup, original.image, crop)
+                    row[mode], img = _measure(objects, pos, inside, height, renderer, closeup, original.image, crop,
+                                              features, textured)
                 finally:
                     remove()
+                row[mode]["seconds"] = round(time.perf_counter() - t, 3)
                 imgs.append(img)
-            p, k = row["plain"], row["facekeep"]
-            row["face_error_ratio"] = round(k["face_error"]["mean"] / p["face_error"]["mean"], 4) \
-                if p["face_error"]["mean"] > 0 else None
-            row["body_error_ratio"] = round(k["body_error"]["mean"] / p["body_error"]["mean"], 4) \
-                if p["body_error"]["mean"] > 0 else None
+            p = row["plain"]
+            for mode, prefix in (("facekeep", ""), ("simplifier", "simplifier_")):
+                k = row[mode]
+                for key in ("face_error", "body_error", "features_error"):
+                    if key in p and p[key]["mean"] > 0:
+                        row[f"{prefix}{key}_ratio"] = round(k[key]["mean"] / p[key]["mean"], 4)
+                    elif key != "features_error":
+                        row[f"{prefix}{key}_ratio"] = None
+                if p["face_error"]["max"] > 0:
+                    row[f"{prefix}face_max_ratio"] = round(k["face_error"]["max"] / p["face_error"]["max"], 4)
+                if p["face_image_error"] > 0:
+                    row[f"{prefix}image_ratio"] = round(k["face_image_error"] / p["face_image_error"], 4)
             sample["ratios"].append(row)
             pictures["closeups"][ratio] = imgs
+        sample["verdict"] = verdict(sample["ratios"])
         # the mapping's trade-off: face against body error for several strengths at one ratio
         ratio = 0.1 if 0.1 in ratios else ratios[len(ratios) // 2]
         plain = next(r["plain"] for r in sample["ratios"] if r["ratio"] == ratio)
@@ -171,6 +216,26 @@ def evaluate_sample(name, entry, path, settings, ratios):
         sample["tradeoff"] = {"ratio": ratio, "default_strength": write.DECIMATE_STRENGTH, "rows": rows}
     sample["seconds"] = round(time.perf_counter() - t0, 2)
     return sample, pictures
+
+
+LABELS = {"plain": "plain Decimate", "facekeep": "FaceKeep-driven Decimate", "simplifier": "FaceKeep's simplifier"}
+
+
+def verdict(rows):
+    """One sentence: which LOD a person would pick at the lowest ratio, by a stated rule: the
+    face close-up closest to the original (1 - SSIM, untextured), unless it costs the body more
+    than 1.5x plain's error, then the next."""
+    if not rows:
+        return ""
+    row = min(rows, key=lambda r: r["ratio"])
+    plain_body = row["plain"]["body_error"]["mean"]
+    ranked = sorted(LABELS, key=lambda m: row[m]["face_image_error"])
+    fair = [m for m in ranked if plain_body <= 0 or row[m]["body_error"]["mean"] <= 1.5 * plain_body]
+    pick = (fair or ranked)[0]
+    others = ", ".join(f"{LABELS[m]} {row[m]['face_image_error']:.3f}" for m in ranked if m != pick)
+    body = row[pick]["body_error"]["mean"] / plain_body if plain_body > 0 else 1.0
+    return (f"At ratio {row['ratio']:g} a person would pick {LABELS[pick]}: its face close-up is nearest the "
+            f"original (1 - SSIM {row[pick]['face_image_error']:.3f}; {others}) for {body:.2f}x plain's body error.")
 
 
 def run_evaluate(args):

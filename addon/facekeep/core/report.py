@@ -110,10 +110,12 @@ def render_html(report, pictures):
     'heat' (image), 'closeups' {ratio: (original, plain, facekeep)}."""
     parts = ["<!doctype html><html><head><meta charset='utf-8'><title>FaceKeep evaluation</title>"
              f"<style>{CSS}</style></head><body><h1>FaceKeep evaluation</h1>",
-             "<p>Every sample is decimated twice with Blender's Decimate modifier (Collapse) at each ratio: "
-             "<b>plain</b>, and <b>FaceKeep</b> (driven by the detected face weights). Errors are distances from "
-             "the original's vertices to the LOD surface over the model height; the face image error is "
-             "1 − SSIM between untextured close-ups of the original and the LOD.</p>",
+             "<p>Every sample is reduced three ways at each ratio: Blender's Decimate modifier (Collapse) "
+             "<b>plain</b>, Decimate <b>driven by FaceKeep</b>'s face weights, and <b>FaceKeep's simplifier</b> "
+             "(the Make LODs objects) at plain's triangle count. Errors are distances from the original's "
+             "vertices to the LOD surface over the model height (face box, eyes-nose-mouth: within a quarter "
+             "eye distance of the detected landmarks, rest of the body); the face image errors are 1 − SSIM "
+             "between untextured and textured close-ups of the original and the LOD.</p>",
              f"<p class='note'>{html.escape(report.get('machine', ''))}</p>"]
     for s in report["samples"]:
         name = s["name"]
@@ -130,25 +132,30 @@ def render_html(report, pictures):
         if "heat" in pics:
             parts.append(f"<figure><img src='{data_uri(pics['heat'])}'><figcaption>importance (blue 0 → red 1)"
                          "</figcaption></figure>")
-        rows = ["<table><tr><th>ratio</th><th>triangles plain / FaceKeep</th><th>face error mean plain</th>"
-                "<th>face error mean FaceKeep</th><th>face ratio</th><th>body error mean plain</th>"
-                "<th>body error mean FaceKeep</th><th>body ratio</th><th>face image error plain</th>"
-                "<th>face image error FaceKeep</th></tr>"]
+        modes = [m for m in ("plain", "facekeep", "simplifier") if s["ratios"] and m in s["ratios"][0]]
+        names = {"plain": "plain", "facekeep": "FK Decimate", "simplifier": "FK simplifier"}
+        head = "".join(f"<th>{what} {names[m]}</th>" for what in ("triangles", "face mean", "face max",
+                                                                "eyes-nose-mouth", "body mean", "1−SSIM", "1−SSIM tex.")
+                       for m in modes)
+        rows = [f"<table><tr><th>ratio</th>{head}</tr>"]
         for r in s["ratios"]:
-            p, k = r["plain"], r["facekeep"]
-            fr, br = r["face_error_ratio"], r["body_error_ratio"]
-            rows.append(f"<tr><td>{r['ratio']:g}</td><td>{p['triangles']} / {k['triangles']}</td>"
-                        f"<td>{_f(p['face_error']['mean'])}</td><td>{_f(k['face_error']['mean'])}</td>"
-                        f"<td class='{'good' if fr is not None and fr <= 0.5 else 'bad'}'>{_f(fr, 3)}</td>"
-                        f"<td>{_f(p['body_error']['mean'])}</td><td>{_f(k['body_error']['mean'])}</td>"
-                        f"<td>{_f(br, 3)}</td><td>{_f(p['face_image_error'], 3)}</td>"
-                        f"<td>{_f(k['face_image_error'], 3)}</td></tr>")
+            cells = []
+            for get in (lambda x: x["triangles"], lambda x: _f(x["face_error"]["mean"]),
+                        lambda x: _f(x["face_error"]["max"]),
+                        lambda x: _f(x["features_error"]["mean"]) if "features_error" in x else "–",
+                        lambda x: _f(x["body_error"]["mean"]), lambda x: _f(x.get("face_image_error"), 3),
+                        lambda x: _f(x.get("face_image_error_textured"), 3)):
+                cells.extend(f"<td>{get(r[m])}</td>" for m in modes)
+            rows.append(f"<tr><td>{r['ratio']:g}</td>{''.join(cells)}</tr>")
         rows.append("</table>")
         parts.extend(rows)
-        series = [("face, plain", "#c33", "6 3", [(r["ratio"], r["plain"]["face_error"]["mean"]) for r in s["ratios"]]),
-                  ("face, FaceKeep", "#c33", "", [(r["ratio"], r["facekeep"]["face_error"]["mean"]) for r in s["ratios"]]),
-                  ("body, plain", "#36c", "6 3", [(r["ratio"], r["plain"]["body_error"]["mean"]) for r in s["ratios"]]),
-                  ("body, FaceKeep", "#36c", "", [(r["ratio"], r["facekeep"]["body_error"]["mean"]) for r in s["ratios"]])]
+        if s.get("verdict"):
+            parts.append(f"<p><b>{html.escape(s['verdict'])}</b></p>")
+        series = []
+        for m, dash in (("plain", "6 3"), ("facekeep", "2 2"), ("simplifier", "")):
+            if m in modes:
+                series.append((f"face, {names[m]}", "#c33", dash, [(r["ratio"], r[m]["face_error"]["mean"]) for r in s["ratios"]]))
+                series.append((f"body, {names[m]}", "#36c", dash, [(r["ratio"], r[m]["body_error"]["mean"]) for r in s["ratios"]]))
         parts.append(svg_plot(series, f"{name}: error against ratio"))
         if s.get("tradeoff"):
             parts.append("<h3>Trade-off at ratio %g: Decimate strength (factor = strength × model height)</h3>"
@@ -163,7 +170,7 @@ def render_html(report, pictures):
             parts.extend(t)
         for ratio, imgs in sorted(pics.get("closeups", {}).items(), reverse=True):
             parts.append(f"<div><b>ratio {ratio:g}</b><br>")
-            for label, img in zip(("original", "plain Decimate", "FaceKeep"), imgs):
+            for label, img in zip(("original", "plain Decimate", "FaceKeep Decimate", "FaceKeep simplifier"), imgs):
                 parts.append(f"<figure><img src='{data_uri(img)}' width='220'><figcaption>{label}</figcaption></figure>")
             parts.append("</div>")
     parts.append("</body></html>")
