@@ -234,8 +234,10 @@ def verdict(rows):
     pick = (fair or ranked)[0]
     others = ", ".join(f"{LABELS[m]} {row[m]['face_image_error']:.3f}" for m in ranked if m != pick)
     body = row[pick]["body_error"]["mean"] / plain_body if plain_body > 0 else 1.0
-    return (f"At ratio {row['ratio']:g} a person would pick {LABELS[pick]}: its face close-up is nearest the "
-            f"original (1 - SSIM {row[pick]['face_image_error']:.3f}; {others}) for {body:.2f}x plain's body error.")
+    why = ("its face close-up is nearest the original" if pick == ranked[0] else
+           "the nearest face close-up among the LODs whose body error stays within 1.5x plain's")
+    return (f"At ratio {row['ratio']:g} a person would pick {LABELS[pick]}: {why} "
+            f"(1 - SSIM {row[pick]['face_image_error']:.3f}; {others}), for {body:.2f}x plain's body error.")
 
 
 def run_evaluate(args):
