@@ -7,25 +7,33 @@ The curve (documented in the README, "LODs"):
   the nose tip, the lips);
 - the rest of the face: FACE_LEVEL x the detection's weight (the face group: 1 on the face,
   its own geodesic falloff into the head, settings `grow` and `smooth_iterations`);
+- the head around the face: HEAD_LEVEL at the landmarks' centre out to half of HEAD_RADIUS
+  eye distances, a smoothstep to 0 at HEAD_RADIUS (its outline is what a person sees next);
 - everything else 0, so a tight region costs the body little.
 
 Where the numbers come from: the eye distance is the scale every face brings with it
 (landmarks from BlazeFace, projected on the surface, the median over the agreeing views).
 CORE_RADIUS, FACE_LEVEL and IMPORTANCE_FACTOR were swept on MakeHuman alone at ratio 0.1
-(CORE_RADIUS 0.25/0.35, FACE_LEVEL 0.2/0.5, factor 30/50/70/100/300; face-box, eyes-nose-
-mouth and body mean error against Blender's plain Decimate at the same triangle count) and
-reported on the victim, which was not looked at while choosing:
-    MakeHuman (swept)   face 0.65  eyes-nose-mouth 0.52  face max 1.13  body 1.30
+(CORE_RADIUS 0.25/0.35, FACE_LEVEL 0.2/0.5, factor 30/50/70/100/300), then HEAD_LEVEL
+(0/0.05/0.1/0.2) and HEAD_RADIUS (1.5/2.5) on MakeHuman too; face-box, eyes-nose-mouth and
+body mean error against Blender's plain Decimate at the same triangle count. Reported on the
+victim and the UFO:AI female head, which were not looked at while choosing:
+    MakeHuman (swept)   face 0.63  eyes-nose-mouth 0.52  face max 0.86  body 1.31
     victim (held out)   face 0.59  eyes-nose-mouth 0.43  face max 1.16  body 1.19
-A larger factor buys the features more (MakeHuman at 300: eyes-nose-mouth 0.37) for much
-more body error (1.63); the MakeHuman eyes alone (two high-poly eyeballs) are 7 % of its
-triangles. Without landmarks (cascades only) the importance is the face group alone.
+    UFO:AI female head  face 0.59  eyes-nose-mouth 0.63  face max 0.88  body 1.46
+(the head level moved MakeHuman's face max from 1.13 to 0.86 and nothing on the other two,
+whose face group already covers the head). A larger factor buys the features more
+(MakeHuman at 300: eyes-nose-mouth 0.37) for much more body error (1.63); the MakeHuman eyes
+alone (two high-poly eyeballs) are 7 % of its triangles. Without landmarks (cascades only)
+the importance is the face group alone.
 """
 import numpy as np
 
 CORE_LANDMARKS = ("right_eye", "left_eye", "nose_tip", "mouth")
 CORE_RADIUS = 0.25
 FACE_LEVEL = 0.2
+HEAD_LEVEL = 0.1
+HEAD_RADIUS = 1.5
 # the simplifier's cost factor: cost x (1 + IMPORTANCE_FACTOR x importance)
 IMPORTANCE_FACTOR = 50.0
 # the evaluation's eyes-nose-mouth region: within this many eye distances of those landmarks
@@ -58,6 +66,20 @@ def core_weights(positions, landmarks, radius=None):
     return out
 
 
+def head_weights(positions, landmarks):
+    """1 at the landmarks' centre, smoothstep to 0 at HEAD_RADIUS eye distances: the head
+    around the face, whose outline a person sees next (0 without landmarks)."""
+    pts = [np.asarray(landmarks[k]["position"], np.float64) for k in CORE_LANDMARKS if k in (landmarks or {})]
+    out = np.zeros(len(positions), np.float32)
+    if HEAD_LEVEL <= 0 or len(pts) < 4:
+        return out
+    eyes = float(np.linalg.norm(pts[0] - pts[1]))
+    if not np.isfinite(eyes) or eyes <= 0:
+        return out
+    d = np.linalg.norm(np.asarray(positions, np.float64) - np.mean(pts, axis=0), axis=1)
+    return smoothstep(2.0 * (1.0 - d / (HEAD_RADIUS * eyes))).astype(np.float32)
+
+
 def importance(positions, face_weights, landmarks=None):
     """The simplifier's importance in [0, 1] per vertex (the curve above)."""
     face = np.clip(np.asarray(face_weights, np.float32), 0.0, 1.0)
@@ -68,7 +90,8 @@ def importance(positions, face_weights, landmarks=None):
         return face
     # the core only where the detection put the face (a landmark disc never reaches the ears'
     # back or the hair behind the face)
-    return np.maximum(FACE_LEVEL * face, core * (face > 0)).astype(np.float32)
+    out = np.maximum(FACE_LEVEL * face, core * (face > 0))
+    return np.maximum(out, HEAD_LEVEL * head_weights(positions, landmarks)).astype(np.float32)
 
 
 def feature_region(positions, landmarks):
