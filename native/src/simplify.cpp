@@ -167,8 +167,8 @@ public:
         const double max_error = static_cast<double>(opt_.target_error);
         while (live_triangles_ > opt_.target_triangles && !heap_.empty()) {
             const std::uint32_t u = heap_.top();
-            const std::uint32_t v = target_[u];
-            const D3 p = placement(u, v);
+            const std::uint32_t v = node_[u].target;
+            const D3 p = node_[u].best_pos;  // placement(u, v), kept from when it was priced
             const double error = collapse_error(u, v, p);
             if (error > max_error) break;
             if (!allowed(u, v, p)) {
@@ -183,12 +183,12 @@ public:
         const auto& node_of = mesh_.vertex_node();
         out.positions = mesh_.positions();  // removed vertices as given, survivors where they went
         for (std::size_t i = 0; i < mesh_.vertex_count(); ++i)
-            if (alive_[node_of[i]])
-                for (int k = 0; k < 3; ++k) out.positions[3 * i + k] = static_cast<float>(pos_[node_of[i]][k]);
-        const std::size_t t_count = tri_node_.size() / 3;
+            if (node_[node_of[i]].alive)
+                for (int k = 0; k < 3; ++k) out.positions[3 * i + k] = static_cast<float>(node_[node_of[i]].pos[k]);
+        const std::size_t t_count = tri_.size() / 6;
         for (std::size_t t = 0; t < t_count; ++t)
             if (tri_alive_[t]) {
-                for (int k = 0; k < 3; ++k) out.triangles.push_back(tri_vertex_[3 * t + k]);
+                for (int k = 0; k < 3; ++k) out.triangles.push_back(tri_[6 * t + 3 + k]);
                 out.source.push_back(static_cast<std::uint32_t>(t));
             }
         return out;
@@ -199,22 +199,22 @@ private:
         const auto& node_of = mesh_.vertex_node();
         const auto& first = mesh_.node_first_vertex();
         const std::size_t n = mesh_.node_count();
-        pos_.resize(n);
+        node_.assign(n, Node{});
         for (std::size_t i = 0; i < n; ++i)
-            for (int k = 0; k < 3; ++k) pos_[i][k] = positions[3 * first[i] + k];
-        weight_.assign(n, 0.0f);
+            for (int k = 0; k < 3; ++k) node_[i].pos[k] = positions[3 * first[i] + k];
         if (importance)
             for (std::size_t v = 0; v < mesh_.vertex_count(); ++v)
-                weight_[node_of[v]] = std::max(weight_[node_of[v]], importance[v]);
+                node_[node_of[v]].weight = std::max(node_[node_of[v]].weight, importance[v]);
 
-        tri_node_.resize(3 * t_count);
-        tri_vertex_.assign(triangles, triangles + 3 * t_count);
+        tri_.resize(6 * t_count);
+        for (std::size_t t = 0; t < t_count; ++t)
+            for (int k = 0; k < 3; ++k) tri_[6 * t + 3 + k] = triangles[3 * t + k];
         tri_alive_.assign(t_count, 0);
         std::vector<std::uint32_t> degree(n, 0);
         for (std::size_t t = 0; t < t_count; ++t) {
             std::uint32_t a = node_of[triangles[3 * t]], b = node_of[triangles[3 * t + 1]],
                           c = node_of[triangles[3 * t + 2]];
-            tri_node_[3 * t] = a, tri_node_[3 * t + 1] = b, tri_node_[3 * t + 2] = c;
+            tri_[6 * t] = a, tri_[6 * t + 1] = b, tri_[6 * t + 2] = c;
             if (a == b || b == c || a == c) continue;  // degenerate on welded positions: dropped
             tri_alive_[t] = 1;
             ++live_triangles_;
@@ -224,35 +224,31 @@ private:
         for (std::size_t i = 0; i < n; ++i) node_tris_[i].reserve(degree[i]);
         for (std::size_t t = 0; t < t_count; ++t)
             if (tri_alive_[t])
-                for (int k = 0; k < 3; ++k) node_tris_[tri_node_[3 * t + k]].push_back(static_cast<std::uint32_t>(t));
+                for (int k = 0; k < 3; ++k) node_tris_[tri_[6 * t + k]].push_back(static_cast<std::uint32_t>(t));
 
-        quadric_.assign(n, Quadric{});
         for (std::size_t t = 0; t < t_count; ++t) {
             if (!tri_alive_[t]) continue;
-            const D3 &p0 = pos_[tri_node_[3 * t]], &p1 = pos_[tri_node_[3 * t + 1]], &p2 = pos_[tri_node_[3 * t + 2]];
+            const D3 &p0 = node_[tri_[6 * t]].pos, &p1 = node_[tri_[6 * t + 1]].pos, &p2 = node_[tri_[6 * t + 2]].pos;
             D3 nrm = cross(sub(p1, p0), sub(p2, p0));
             const double len = std::sqrt(dot(nrm, nrm));
             if (len <= 0) continue;  // zero area: no plane, no weight
             for (auto& x : nrm) x /= len;
             const Quadric q = Quadric::plane(nrm, -dot(nrm, p0), 1.0);
-            for (int k = 0; k < 3; ++k) quadric_[tri_node_[3 * t + k]] += q;
+            for (int k = 0; k < 3; ++k) node_[tri_[6 * t + k]].q += q;
         }
 
         // edge kinds, per node from its own triangles: an edge in one triangle is an open
         // border, in more than two non-manifold
-        locked_.assign(n, 0);
-        border_.assign(n, 0);
-        stamp_.assign(n, 0);
         count_.assign(n, 0);
         for (std::uint32_t x = 0; x < n; ++x) {
             ++stamp_counter_;
             ring_.clear();
             for (std::uint32_t t : node_tris_[x])
                 for (int k = 0; k < 3; ++k) {
-                    const std::uint32_t y = tri_node_[3 * t + k];
+                    const std::uint32_t y = tri_[6 * t + k];
                     if (y == x) continue;
-                    if (stamp_[y] != stamp_counter_) {
-                        stamp_[y] = stamp_counter_;
+                    if (node_[y].stamp != stamp_counter_) {
+                        node_[y].stamp = stamp_counter_;
                         count_[y] = 0;
                         ring_.push_back(y);
                     }
@@ -260,46 +256,42 @@ private:
                 }
             int borders = 0;
             for (std::uint32_t y : ring_) {
-                if (count_[y] > 2) locked_[x] = 1;  // non-manifold edge: its vertices never move
+                if (count_[y] > 2) node_[x].locked = 1;  // non-manifold edge: its vertices never move
                 if (count_[y] != 1) continue;
                 ++borders;
                 if (x < y)
                     for (std::uint32_t t : node_tris_[x])
                         if (contains(t, y)) add_border_plane(t, x, y);
             }
-            if (borders > 0) border_[x] = 1;
-            if (borders != 0 && borders != 2) locked_[x] = 1;  // two borders meet here (a bow tie)
+            if (borders > 0) node_[x].border = 1;
+            if (borders != 0 && borders != 2) node_[x].locked = 1;  // two borders meet here (a bow tie)
         }
         // free: off open borders and not locked, the vertices that may move off their place.
         // A seam vertex may: its wedges share the node's position, so the seam stays closed
         // wherever it goes (measured: holding seam vertices in place cost the victim 1.35x and
         // Sydney 1.24x Blender's body error at ratio 0.1, free 1.14x and 0.95x).
-        free_.assign(n, 1);
         for (std::uint32_t x = 0; x < n; ++x)
-            if (border_[x] || locked_[x]) free_[x] = 0;
-        alive_.assign(n, 1);
-        target_.assign(n, 0);
-        best_cost_.assign(n, 0.0);
+            if (node_[x].border || node_[x].locked) node_[x].free = 0;
         blocked_.assign(n, {});
         for (std::uint32_t x = 0; x < n; ++x) evaluate(x);
     }
 
     // The plane through border edge a-b, perpendicular to its triangle: holds the border.
     void add_border_plane(std::uint32_t tri, std::uint32_t a, std::uint32_t b) {
-        const D3 &p0 = pos_[tri_node_[3 * tri]], &p1 = pos_[tri_node_[3 * tri + 1]], &p2 = pos_[tri_node_[3 * tri + 2]];
+        const D3 &p0 = node_[tri_[6 * tri]].pos, &p1 = node_[tri_[6 * tri + 1]].pos, &p2 = node_[tri_[6 * tri + 2]].pos;
         const D3 normal = cross(sub(p1, p0), sub(p2, p0));
-        const D3 edge = sub(pos_[b], pos_[a]);
+        const D3 edge = sub(node_[b].pos, node_[a].pos);
         D3 m = cross(edge, normal);
         const double len = std::sqrt(dot(m, m));
         if (len <= 0) return;
         for (auto& x : m) x /= len;
-        const Quadric q = Quadric::plane(m, -dot(m, pos_[a]), static_cast<double>(opt_.border_weight));
-        quadric_[a] += q;
-        quadric_[b] += q;
+        const Quadric q = Quadric::plane(m, -dot(m, node_[a].pos), static_cast<double>(opt_.border_weight));
+        node_[a].q += q;
+        node_[b].q += q;
     }
 
     double collapse_error(std::uint32_t u, std::uint32_t v, const D3& p) const {
-        const Quadric q = sum(quadric_[u], quadric_[v]);
+        const Quadric q = sum(node_[u].q, node_[v].q);
         return q.w > 0 ? std::sqrt(q.eval(p) / q.w) : 0.0;
     }
 
@@ -307,8 +299,8 @@ private:
     // an open border, not locked) and positions may move; else v stays (a half-edge collapse,
     // the only kind a border or locked vertex takes part in).
     D3 placement(std::uint32_t u, std::uint32_t v) const {
-        if (opt_.keep_positions || !free_[u] || !free_[v]) return pos_[v];
-        const Quadric q = sum(quadric_[u], quadric_[v]);
+        if (opt_.keep_positions || !node_[u].free || !node_[v].free) return node_[v].pos;
+        const Quadric q = sum(node_[u].q, node_[v].q);
         // solve A p = -b by Cramer's rule; a near-singular A (a flat or straight patch) has no
         // single best point: then the best of the ends and the midpoint
         const double a00 = q.a00, a01 = q.a01, a02 = q.a02, a11 = q.a11, a12 = q.a12, a22 = q.a22;
@@ -321,15 +313,15 @@ private:
             D3 p = {(c00 * bx + c01 * by + c02 * bz) / det, (c01 * bx + c11 * by + c12 * bz) / det,
                     (c02 * bx + c12 * by + c22 * bz) / det};
             // a solution far outside the edge's neighbourhood is a numerical accident
-            const D3 mid = {(pos_[u][0] + pos_[v][0]) / 2, (pos_[u][1] + pos_[v][1]) / 2, (pos_[u][2] + pos_[v][2]) / 2};
-            const D3 half = sub(pos_[v], mid);
+            const D3 mid = {(node_[u].pos[0] + node_[v].pos[0]) / 2, (node_[u].pos[1] + node_[v].pos[1]) / 2, (node_[u].pos[2] + node_[v].pos[2]) / 2};
+            const D3 half = sub(node_[v].pos, mid);
             const D3 off = sub(p, mid);
             if (dot(off, off) <= 4.0 * dot(half, half)) return p;
         }
-        const D3 mid = {(pos_[u][0] + pos_[v][0]) / 2, (pos_[u][1] + pos_[v][1]) / 2, (pos_[u][2] + pos_[v][2]) / 2};
-        D3 best = pos_[v];
+        const D3 mid = {(node_[u].pos[0] + node_[v].pos[0]) / 2, (node_[u].pos[1] + node_[v].pos[1]) / 2, (node_[u].pos[2] + node_[v].pos[2]) / 2};
+        D3 best = node_[v].pos;
         double e = q.eval(best);
-        for (const D3& c : {pos_[u], mid}) {
+        for (const D3& c : {node_[u].pos, mid}) {
             const double ec = q.eval(c);
             if (ec < e) e = ec, best = c;
         }
@@ -337,36 +329,39 @@ private:
     }
 
     double cost(std::uint32_t u, std::uint32_t v, const D3& p) const {
-        const double e = sum(quadric_[u], quadric_[v]).eval(p);
-        return e * (1.0 + static_cast<double>(opt_.importance_factor) * std::max(weight_[u], weight_[v]));
+        const double e = sum(node_[u].q, node_[v].q).eval(p);
+        return e * (1.0 + static_cast<double>(opt_.importance_factor) * std::max(node_[u].weight, node_[v].weight));
     }
 
     // u's cheapest collapse that is not blocked, into the heap (or u out of it)
     void evaluate(std::uint32_t u) {
-        if (!alive_[u] || locked_[u]) {
+        if (!node_[u].alive || node_[u].locked) {
             heap_.remove(u);
             return;
         }
         ++stamp_counter_;
-        stamp_[u] = stamp_counter_;
-        for (std::uint32_t b : blocked_[u]) stamp_[b] = stamp_counter_;
+        node_[u].stamp = stamp_counter_;
+        for (std::uint32_t b : blocked_[u]) node_[b].stamp = stamp_counter_;
         double best = std::numeric_limits<double>::infinity();
         std::uint32_t best_v = u;
+        D3 best_p{};
         for (std::uint32_t t : live_tris(u))
             for (int k = 0; k < 3; ++k) {
-                const std::uint32_t y = tri_node_[3 * t + k];
-                if (stamp_[y] == stamp_counter_) continue;
-                stamp_[y] = stamp_counter_;
-                if (!free_[u] && free_[y]) continue;  // that collapse is y -> u, y's to offer
-                const double c = cost(u, y, placement(u, y));
-                if (c < best || (c == best && y < best_v)) best = c, best_v = y;
+                const std::uint32_t y = tri_[6 * t + k];
+                if (node_[y].stamp == stamp_counter_) continue;
+                node_[y].stamp = stamp_counter_;
+                if (!node_[u].free && node_[y].free) continue;  // that collapse is y -> u, y's to offer
+                const D3 p = placement(u, y);
+                const double c = cost(u, y, p);
+                if (c < best || (c == best && y < best_v)) best = c, best_v = y, best_p = p;
             }
         if (best_v == u) {
             heap_.remove(u);
             return;
         }
-        target_[u] = best_v;
-        best_cost_[u] = best;
+        node_[u].target = best_v;
+        node_[u].best_cost = best;
+        node_[u].best_pos = best_p;
         heap_.set(u, static_cast<float>(best));
     }
 
@@ -379,12 +374,12 @@ private:
     }
 
     bool contains(std::uint32_t t, std::uint32_t node) const {
-        return tri_node_[3 * t] == node || tri_node_[3 * t + 1] == node || tri_node_[3 * t + 2] == node;
+        return tri_[6 * t] == node || tri_[6 * t + 1] == node || tri_[6 * t + 2] == node;
     }
 
     int corner(std::uint32_t t, std::uint32_t node) const {
         for (int k = 0; k < 3; ++k)
-            if (tri_node_[3 * t + k] == node) return k;
+            if (tri_[6 * t + k] == node) return k;
         return -1;
     }
 
@@ -398,52 +393,52 @@ private:
         for (std::uint32_t t : tris_u) {
             if (!contains(t, v)) continue;
             ++on_edge;
-            const std::uint32_t wu = tri_vertex_[3 * t + corner(t, u)], wv = tri_vertex_[3 * t + corner(t, v)];
+            const std::uint32_t wu = tri_[6 * t + 3 + corner(t, u)], wv = tri_[6 * t + 3 + corner(t, v)];
             for (const auto& m : wedge_map_)
                 if (m.first == wu && m.second != wv) return false;  // u's corner would need two targets
             wedge_map_.push_back({wu, wv});
         }
         if (on_edge == 0 || on_edge > 2) return false;
-        if (border_[u] ? on_edge != 1 : on_edge != 2) return false;  // a border vertex slides along its border only
+        if (node_[u].border ? on_edge != 1 : on_edge != 2) return false;  // a border vertex slides along its border only
 
         // link condition: the common neighbours of u and v are exactly the edge triangles' third corners
         ++stamp_counter_;
         const std::uint32_t in_ring_u = stamp_counter_;
         for (std::uint32_t t : tris_u)
-            for (int k = 0; k < 3; ++k) stamp_[tri_node_[3 * t + k]] = in_ring_u;
+            for (int k = 0; k < 3; ++k) node_[tri_[6 * t + k]].stamp = in_ring_u;
         ++stamp_counter_;  // count each common neighbour once
         std::size_t common = 0;
         for (std::uint32_t t : live_tris(v))
             for (int k = 0; k < 3; ++k) {
-                const std::uint32_t x = tri_node_[3 * t + k];
-                if (x == u || x == v || stamp_[x] != in_ring_u) continue;
+                const std::uint32_t x = tri_[6 * t + k];
+                if (x == u || x == v || node_[x].stamp != in_ring_u) continue;
                 ++common;
-                stamp_[x] = stamp_counter_;
+                node_[x].stamp = stamp_counter_;
             }
         if (common != on_edge) return false;
 
         // every remaining corner of u has a target wedge
         for (std::uint32_t t : tris_u) {
             if (contains(t, v)) continue;
-            const std::uint32_t wu = tri_vertex_[3 * t + corner(t, u)];
+            const std::uint32_t wu = tri_[6 * t + 3 + corner(t, u)];
             bool mapped = false;
             for (const auto& m : wedge_map_) mapped = mapped || m.first == wu;
             if (!mapped) return false;
         }
         // no triangle that stays flips: u's moved to p, and v's when v moves too
         if (flips(u, v, p)) return false;
-        if ((p[0] != pos_[v][0] || p[1] != pos_[v][1] || p[2] != pos_[v][2]) && flips(v, u, p)) return false;
+        if ((p[0] != node_[v].pos[0] || p[1] != node_[v].pos[1] || p[2] != node_[v].pos[2]) && flips(v, u, p)) return false;
         return true;
     }
 
     // whether a triangle of x that does not hold y turns over when x moves to p
     bool flips(std::uint32_t x, std::uint32_t y, const D3& p) {
-        const D3& px = pos_[x];
+        const D3& px = node_[x].pos;
         for (std::uint32_t t : live_tris(x)) {
             if (contains(t, y)) continue;
             const int k = corner(t, x);
-            const D3& a = pos_[tri_node_[3 * t + (k + 1) % 3]];
-            const D3& b = pos_[tri_node_[3 * t + (k + 2) % 3]];
+            const D3& a = node_[tri_[6 * t + (k + 1) % 3]].pos;
+            const D3& b = node_[tri_[6 * t + (k + 2) % 3]].pos;
             const D3 before = cross(sub(a, px), sub(b, px));
             if (dot(before, before) <= 0) continue;  // zero area before: no orientation to keep
             const D3 after = cross(sub(a, p), sub(b, p));
@@ -470,49 +465,51 @@ private:
                 continue;
             }
             const int k = corner(t, u);
-            tri_node_[3 * t + k] = v;
+            tri_[6 * t + k] = v;
             for (const auto& m : wedge_map_)
-                if (m.first == tri_vertex_[3 * t + k]) {
-                    tri_vertex_[3 * t + k] = m.second;
+                if (m.first == tri_[6 * t + 3 + k]) {
+                    tri_[6 * t + 3 + k] = m.second;
                     break;
                 }
             node_tris_[v].push_back(t);
         }
         std::vector<std::uint32_t>().swap(tris_u);
         std::vector<std::uint32_t>().swap(blocked_[u]);
-        quadric_[v] += quadric_[u];
-        pos_[v] = p;
-        alive_[u] = 0;
+        node_[v].q += node_[u].q;
+        node_[v].pos = p;
+        node_[u].alive = 0;
         heap_.remove(u);
 
         // the costs that changed: v's (its quadric grew) and its neighbours' collapses onto v;
         // their neighbourhoods changed, so what was blocked is tried again
         ring_.clear();
         ++stamp_counter_;
-        stamp_[v] = stamp_counter_;
+        node_[v].stamp = stamp_counter_;
         for (std::uint32_t t : live_tris(v))
             for (int k = 0; k < 3; ++k) {
-                const std::uint32_t x = tri_node_[3 * t + k];
-                if (stamp_[x] == stamp_counter_) continue;
-                stamp_[x] = stamp_counter_;
+                const std::uint32_t x = tri_[6 * t + k];
+                if (node_[x].stamp == stamp_counter_) continue;
+                node_[x].stamp = stamp_counter_;
                 ring_.push_back(x);
             }
         blocked_[v].clear();
         evaluate(v);
         for (std::uint32_t x : ring_) {
-            if (!alive_[x] || locked_[x]) continue;
-            if (target_[x] == u || target_[x] == v || !heap_.contains(x)) {
+            if (!node_[x].alive || node_[x].locked) continue;
+            if (node_[x].target == u || node_[x].target == v || !heap_.contains(x)) {
                 // its best collapse went away or got dearer, or it had none: look again
                 blocked_[x].clear();
                 evaluate(x);
                 continue;
             }
             // else only x -> v changed (x's other costs depend on quadrics and positions that did not)
-            if (!free_[x] && free_[v]) continue;
-            const double c = cost(x, v, placement(x, v));
-            if (c < best_cost_[x]) {
-                target_[x] = v;
-                best_cost_[x] = c;
+            if (!node_[x].free && node_[v].free) continue;
+            const D3 at = placement(x, v);
+            const double c = cost(x, v, at);
+            if (c < node_[x].best_cost) {
+                node_[x].target = v;
+                node_[x].best_cost = c;
+                node_[x].best_pos = at;
                 heap_.set(x, static_cast<float>(c));
             }
         }
@@ -521,14 +518,23 @@ private:
     SimplifyOptions opt_;
     Mesh mesh_;
     NodeHeap heap_;
-    std::vector<D3> pos_;
-    std::vector<float> weight_;
-    std::vector<Quadric> quadric_;
-    std::vector<double> best_cost_;
-    std::vector<std::uint32_t> tri_node_, tri_vertex_;
-    std::vector<std::uint8_t> tri_alive_, alive_, locked_, border_, free_;
+    // what a collapse reads and writes of a node, in one place (a collapse lands in a cold part
+    // of the mesh: one cache miss per node instead of one per array)
+    struct Node {
+        Quadric q;
+        D3 pos{};
+        double best_cost = 0.0;         // of the collapse in the heap
+        D3 best_pos{};                  // and where its survivor goes
+        float weight = 0.0f;            // importance
+        std::uint32_t target = 0;       // where the collapse in the heap goes
+        std::uint32_t stamp = 0;        // visit marks
+        std::uint8_t alive = 1, locked = 0, border = 0, free = 1;
+    };
+    std::vector<Node> node_;
+    std::vector<std::uint32_t> tri_;  // per triangle: 3 nodes, then its 3 corners' input vertices
+    std::vector<std::uint8_t> tri_alive_;
     std::vector<std::vector<std::uint32_t>> node_tris_, blocked_;
-    std::vector<std::uint32_t> target_, stamp_, count_, ring_;
+    std::vector<std::uint32_t> count_, ring_;
     std::uint32_t stamp_counter_ = 0;
     std::vector<std::pair<std::uint32_t, std::uint32_t>> wedge_map_;
     std::size_t live_triangles_ = 0;
