@@ -141,6 +141,10 @@ def parser():
                           "FaceKeep's simplifier to the .blend and the glb/fbx exports")
     det.add_argument("--jobs", type=int, default=1, help="Blender processes in parallel")
     det.add_argument("--shard", type=_shard, default=None, metavar="K/N", help="process inputs K, K+N, ... (K from 0)")
+    # internal: a task of a cluster run (addon/cluster.py) writes its one input into the run's
+    # folder under the name the client planned, as part of run RUNID, and no summary
+    det.add_argument("--join", default=None, metavar="RUNID", help=argparse.SUPPRESS)
+    det.add_argument("--name", default=None, help=argparse.SUPPRESS)
     add_settings_options(det)
     ev = sub.add_parser("evaluate", help="decimate samples plainly and with FaceKeep, and measure both")
     ev.add_argument("samples", nargs="+", metavar="SAMPLE", help="sample names from blend_samples/manifest.json")
@@ -163,6 +167,8 @@ def parse(argv):
     if args.command == "detect":
         if args.jobs < 1:
             raise UsageError("--jobs must be >= 1")
+        if (args.join or args.name) and len(args.inputs) != 1:
+            raise UsageError("--join and --name take exactly one input")
         if args.decimate is not None and not 0 < args.decimate <= 1:
             raise UsageError("--decimate RATIO must be in (0, 1]")
         for path in args.inputs:
@@ -251,10 +257,11 @@ class Item:
         return self.outputs[-1]
 
 
-def plan(inputs, all_inputs, out, exports):
+def plan(inputs, all_inputs, out, exports, names=None):
     """Items for `inputs` (names over `all_inputs`, so shards agree) with their outputs checked:
-    an output that is an input, or a file FaceKeep did not write, refuses that input."""
-    names = dict(zip(all_inputs, output_names(all_inputs, previous_names(out.path))))
+    an output that is an input, or a file FaceKeep did not write, refuses that input. names:
+    the stems to use for `all_inputs` (a cluster task gets its client's)."""
+    names = dict(zip(all_inputs, names or output_names(all_inputs, previous_names(out.path))))
     written = out.written()
     items, claimed = [], {}
     for path in inputs:
@@ -373,7 +380,8 @@ def coordinate(args, blender, cli, log=None, inline=None):
     run without a summary (exit status non-zero); with two or more inputs each runs in a worker."""
     log = log or (lambda m: print(m, file=sys.stderr, flush=True))
     t0 = time.time()
-    run_id = files.new_token()
+    joined = getattr(args, "join", None)
+    run_id = joined or files.new_token()
     inputs = list(args.inputs)
     if args.shard:
         k, n = args.shard
@@ -383,15 +391,16 @@ def coordinate(args, blender, cli, log=None, inline=None):
     except OSError as exc:
         raise FaceKeepError(f"cannot create output folder {args.output_dir}: {exc.strerror}") from None
     out = files.OutputDir(args.output_dir, run_id, protect=args.inputs)
-    summary_path = os.path.join(out.path, SUMMARY)
-    why = out.conflict(summary_path)
+    summary_path = None if joined else os.path.join(out.path, SUMMARY)
+    why = out.conflict(summary_path) if summary_path else None
     if why:
         raise FaceKeepError(f"cannot write the summary: {why.replace('its output ', '')}")
-    out.lock()
+    out.lock(shared=bool(joined))
     try:
-        stale = out.remove_temps(any_run=True)  # left by a run that was killed
-        if stale:
-            log(f"[facekeep] removed {len(stale)} temporary file(s) of an earlier run that was stopped")
+        if not joined:  # (a cluster task leaves the temporaries to its client: other tasks are writing)
+            stale = out.remove_temps(any_run=True)  # left by a run that was killed
+            if stale:
+                log(f"[facekeep] removed {len(stale)} temporary file(s) of an earlier run that was stopped")
         return _run(args, blender, cli, log, t0, out, inputs, summary_path, inline)
     finally:
         out.unlock()
@@ -399,7 +408,7 @@ def coordinate(args, blender, cli, log=None, inline=None):
 
 def _run(args, blender, cli, log, t0, out, inputs, summary_path, inline=None):
     settings = settings_from(args)
-    items = plan(inputs, list(args.inputs), out, args.export)
+    items = plan(inputs, list(args.inputs), out, args.export, names=[args.name] if getattr(args, "name", None) else None)
     results = {}  # input -> report of this run
     for item in items:
         if item.conflict:
@@ -459,6 +468,8 @@ def _run(args, blender, cli, log, t0, out, inputs, summary_path, inline=None):
                "signal": signal.Signals(flag["signal"]).name if interrupted else None,
                "shard": list(args.shard) if args.shard else None, "settings": settings.to_dict(),
                "results": entries}
+    if summary_path is None:  # a cluster task: its client writes the summary
+        return 1 if counts["error"] or interrupted else 0
     out.write_json(summary_path, summary)
     log(f"[facekeep] {counts['ok']} ok, {counts['no_face']} no face, {counts['error']} failed"
         + (f", {counts['interrupted']} not processed (stopped)" if interrupted else "")

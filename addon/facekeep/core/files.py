@@ -120,19 +120,23 @@ class OutputDir:
 
     # -- one run at a time ------------------------------------------------------------------
 
-    def lock(self):
-        """Take the folder for this run; FolderBusy when another run holds it."""
+    def lock(self, shared=False, name="lock"):
+        """Take the folder for this run; FolderBusy when another run holds it. shared: a task
+        of a cluster run (core/cluster.py) that shares the folder with the run's other tasks
+        and its client, which holds the same lock shared for the whole run, so a local run
+        cannot start in between (and the cluster run's own lock, name "cluster-lock", keeps out
+        a second cluster run)."""
         try:
             os.makedirs(self.state, exist_ok=True)
         except OSError as exc:
             raise FaceKeepError(f"cannot use output folder {self.path}: {exc.strerror}") from None
-        path = os.path.join(self.state, "lock")
+        path = os.path.join(self.state, name)
         try:
             fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as exc:
             raise FaceKeepError(f"cannot write to output folder {self.path}: {exc.strerror}") from None
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(fd, (fcntl.LOCK_SH if shared else fcntl.LOCK_EX) | fcntl.LOCK_NB)
         except OSError as exc:
             holder = os.read(fd, 4096).decode(errors="replace").strip()
             os.close(fd)
@@ -140,16 +144,19 @@ class OutputDir:
                 raise FolderBusy(f"another FaceKeep run is writing to {self.path} ({holder or 'unknown'}); "
                                  "wait for it to end or choose another --output-dir") from None
             raise FaceKeepError(f"cannot lock output folder {self.path}: {exc.strerror}") from None
-        os.ftruncate(fd, 0)
-        os.write(fd, f"run {self.run_id}, pid {os.getpid()}, started {time.strftime('%Y-%m-%d %H:%M:%S')}\n"
-                 .encode())
+        if not shared:  # (a shared holder must not erase the line of the one who wrote it)
+            os.ftruncate(fd, 0)
+            os.write(fd, f"run {self.run_id}, pid {os.getpid()}, started {time.strftime('%Y-%m-%d %H:%M:%S')}\n"
+                     .encode())
+        self._locks = getattr(self, "_locks", []) + [fd]
         self._lock = fd
         return self
 
     def unlock(self):
-        if self._lock is not None:
-            os.close(self._lock)  # closing releases the flock
-            self._lock = None
+        for fd in getattr(self, "_locks", []):
+            os.close(fd)  # closing releases the flock
+        self._locks = []
+        self._lock = None
 
     # -- what FaceKeep wrote ----------------------------------------------------------------
 

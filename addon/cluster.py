@@ -1,0 +1,220 @@
+"""FaceKeep's batch on a Dask cluster, run with the system Python (not inside Blender):
+
+    /usr/bin/python3 addon/cluster.py detect INPUT... --output-dir DIR [--scheduler tcp://HOST:PORT]
+        [--resume] [--timeout SECONDS] [--blender PATH] [detect options]
+
+One task per input file; each runs the single-input Blender command on a worker that has the
+resource `blender` (start workers with `--resources blender=1` per Blender they may run).
+Without --scheduler a LocalCluster sized to this machine runs the tasks (the same slots the
+local batch's --jobs allows). Inputs and DIR must be on storage every worker sees, at the same
+paths. --resume skips inputs whose outputs are complete, newer than the input and made with
+the same settings. A task whose Blender crashes is retried once; a worker lost mid-task is
+replaced by Dask (the task runs again elsewhere). Ctrl-C cancels what is left and leaves only
+complete outputs. Writes DIR/summary.json like the local batch (plus, per input, the worker
+and how long the task waited); exit status 0 when every input was processed, 1 when some
+failed or the run was stopped or could not start, 2 for a usage error.
+"""
+import argparse
+import os
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+
+USAGE = ("usage: python3 addon/cluster.py detect INPUT... --output-dir DIR [--scheduler tcp://HOST:PORT] "
+         "[--resume] [--timeout S] [--blender PATH] [detect options]")
+
+
+def parse(argv):
+    from facekeep.core import batch
+    p = argparse.ArgumentParser(prog="facekeep-cluster", add_help=False)
+    p.add_argument("command", nargs="?")
+    p.add_argument("--scheduler", default=None)
+    p.add_argument("--resume", action="store_true")
+    p.add_argument("--timeout", type=float, default=1800.0)
+    p.add_argument("--blender", default="blender")
+    p.add_argument("-h", "--help", action="store_true")
+    own, rest = p.parse_known_args(argv)
+    if own.help:
+        print(__doc__.strip())
+        raise SystemExit(0)
+    if own.command != "detect":
+        raise batch.UsageError("facekeep-cluster: the command is detect")
+    if own.timeout <= 0:
+        raise batch.UsageError("--timeout must be > 0")
+    args = batch.parse(["detect"] + rest)  # the local batch's options, validated the same way
+    if args.join or args.name or args.jobs != 1:
+        raise batch.UsageError("--join, --name and --jobs are the local batch's; the cluster has workers")
+    return own, args, rest
+
+
+def main(argv):
+    from facekeep.core import batch
+    from facekeep.core.errors import FaceKeepError
+    try:
+        own, args, rest = parse(argv)
+    except batch.UsageError as exc:
+        print(exc, file=sys.stderr)
+        print(USAGE, file=sys.stderr)
+        return 2
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        print("facekeep: Dask's distributed is missing (Debian: apt-get install python3-distributed)",
+              file=sys.stderr)
+        return 1
+    try:
+        return run(own, args, rest)
+    except FaceKeepError as exc:
+        print(f"facekeep: {exc}", file=sys.stderr)
+        return 1
+
+
+def log(msg):
+    print(msg, file=sys.stderr, flush=True)
+
+
+def _sigterm(signum, frame):
+    raise KeyboardInterrupt
+
+
+def run(own, args, rest):
+    import signal
+    import distributed
+    signal.signal(signal.SIGTERM, _sigterm)  # stopped like Ctrl-C: cancel, keep what is whole
+    from facekeep.core import batch, cluster, files
+    from facekeep.core.errors import FaceKeepError
+
+    t0 = time.time()
+    run_id = files.new_token()
+    inputs = list(args.inputs)
+    if args.shard:
+        k, n = args.shard
+        inputs = inputs[k::n]
+    try:
+        os.makedirs(args.output_dir, exist_ok=True)
+    except OSError as exc:
+        raise FaceKeepError(f"cannot create output folder {args.output_dir}: {exc.strerror}") from None
+    settings = batch.settings_from(args)
+    out = files.OutputDir(args.output_dir, run_id, protect=args.inputs)
+    summary_path = os.path.join(out.path, batch.SUMMARY)
+    why = out.conflict(summary_path)
+    if why:
+        raise FaceKeepError(f"cannot write the summary: {why.replace('its output ', '')}")
+    out.lock(name="cluster-lock")  # no second cluster run into this folder
+    out.lock(shared=True)          # no local run either, while ours runs
+    try:
+        return _run(own, args, rest, t0, run_id, inputs, settings, out, summary_path, distributed, batch, cluster)
+    finally:
+        out.remove_temps()
+        out.unlock()
+
+
+def _run(own, args, rest, t0, run_id, inputs, settings, out, summary_path, distributed, batch, cluster):
+    import cloudpickle
+    items = batch.plan(inputs, list(args.inputs), out, args.export)
+    results, entries = {}, {}
+    for item in items:
+        if item.conflict:
+            results[item.input] = cluster.write_error_report(out, item, f"refused: {item.conflict}")
+            log(f"[facekeep] error   {os.path.basename(item.input)}: {results[item.input]['message']}")
+    todo = [i for i in items if not i.conflict]
+    if own.resume:
+        skipped = [i for i in todo if cluster.is_done(i, settings.to_dict(), list(args.export))]
+        for i in skipped:
+            rep = batch.read_report(i.report)
+            results[i.input] = dict(rep, skipped=True)
+        todo = [i for i in todo if i not in skipped]
+        log(f"[facekeep] --resume: {len(skipped)} input(s) already done, {len(todo)} to do")
+
+    os.environ["PYTHONPATH"] = os.pathsep.join([HERE] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
+    cloudpickle.register_pickle_by_value(cluster)  # run_task goes by value: workers need no FaceKeep
+    local = None
+    if own.scheduler:
+        client = distributed.Client(own.scheduler, timeout=30)
+        where = own.scheduler
+    else:
+        slots = batch.worker_slots(os.cpu_count() or 1, max(len(todo), 1))
+        local = distributed.LocalCluster(n_workers=slots, threads_per_worker=1, processes=True,
+                                         resources={"blender": 1}, dashboard_address=":0", silence_logs=40)
+        client = distributed.Client(local)
+        where = "a LocalCluster on this machine"
+    interrupted = False
+    try:
+        info = client.scheduler_info()
+        workers = len(info.get("workers", {}))
+        log(f"[facekeep] scheduler: {where} ({workers} worker(s) now), run {run_id}")
+        try:
+            link = client.dashboard_link
+            import bokeh  # noqa: F401 (the dashboard needs it)
+            log(f"[facekeep] dashboard: {link}")
+        except Exception:
+            log("[facekeep] dashboard: not available (Debian: apt-get install python3-bokeh)")
+        stop = distributed.Event(f"facekeep-stop-{run_id}", client=client)
+        command = cluster.blender_command(own.blender, os.path.join(HERE, "cli.py"))
+        raw_inputs = {a for a in rest if not a.startswith("-") and os.path.abspath(a) in args.inputs}
+        forward = cluster.forwarded_options([a for a in rest if a not in raw_inputs])
+        futures = {}
+        for item in todo:
+            task = cluster.Task(item.input, item.name, out.path, run_id, command, own.timeout, stop.name, time.time(),
+                                forward)
+            fut = client.submit(cluster.run_task, cluster.task_spec(task), resources={"blender": 1}, retries=1, pure=False,
+                                key=f"facekeep-{item.name}-{run_id}")
+            futures[fut] = item
+        done = 0
+        tty = cluster.stderr_is_tty()
+        cr = "\r" if tty else ""  # a terminal gets one progress bar line, redrawn
+        try:
+            for fut in distributed.as_completed(list(futures)):
+                item = futures[fut]
+                try:
+                    rep = fut.result()
+                    status = rep.get("status")
+                    log(f"{cr}[facekeep] {status:<7} {os.path.basename(item.input)} on {rep.get('worker')} "
+                        f"({rep.get('task_seconds', 0):.1f} s, waited {rep.get('waited_seconds', 0):.1f} s)")
+                except Exception as exc:  # crashed twice, timed out, or its workers kept dying
+                    message = str(exc) or type(exc).__name__
+                    if type(exc).__name__ == "KilledWorker":
+                        message = f"the workers running it died ({message})"
+                    rep = cluster.write_error_report(out, item, f"failed twice: {message}")
+                    log(f"{cr}[facekeep] error   {os.path.basename(item.input)}: {rep['message']}")
+                results[item.input] = rep
+                done += 1
+                line = "[facekeep] " + cluster.progress_line(done, len(todo), time.time() - t0, tty)
+                if tty:
+                    print("\r" + line, end="", file=sys.stderr, flush=True)
+                else:
+                    log(line)
+        except KeyboardInterrupt:
+            interrupted = True
+            log("[facekeep] interrupted: cancelling the remaining tasks")
+            stop.set()
+            client.cancel(list(futures))
+            time.sleep(2 * cluster.POLL_SECONDS + 1)  # the running tasks kill their Blender
+    finally:
+        client.close()
+        if local is not None:
+            local.close()
+    entries = []
+    for item in items:
+        rep = results.get(item.input)
+        if rep is None:
+            rep = ({"status": "interrupted", "message": "not processed: the run was stopped"} if interrupted else
+                   {"status": "error", "message": "no report was written by this run"})
+        entries.append(cluster.entry(item, rep))
+    summary = cluster.summary(run_id, inputs, entries, time.time() - t0, interrupted, settings.to_dict(),
+                              own.scheduler or "local", workers)
+    out.write_json(summary_path, summary)
+    c = summary["counts"]
+    log(f"[facekeep] {c['ok']} ok, {c['no_face']} no face, {c['error']} failed"
+        + (f", {c['interrupted']} not processed (stopped)" if interrupted else "")
+        + (f" ({summary['skipped']} skipped by --resume)" if summary["skipped"] else "")
+        + f" of {len(inputs)} in {summary['seconds']} s; summary: {summary_path}")
+    return 1 if c["error"] or interrupted else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,210 @@
+"""The batch on a Dask cluster (addon/cluster.py): planning, resume, the task, the summary.
+
+The client (system Python, not Blender) plans the names of every input exactly as the local
+batch does (core/batch.py: names stable per output folder, conflicts with inputs and foreign
+files refused), holds the output folder's lock shared for the whole run (a local run cannot
+start in between) and its cluster lock exclusive (nor a second cluster run), and submits one
+task per input. A task runs the single-input Blender command on its worker:
+
+    blender --background --factory-startup --disable-autoexec --python addon/cli.py --
+        detect FILE --output-dir DIR --join RUNID --name NAME [detect options]
+
+which writes DIR/NAME.* under temporary names and renames each file when it is complete
+(core/files.py), so a task that runs twice (a worker lost after finishing, a retry) leaves
+whole files, never half-written or doubled ones. The Blender process dies with its task's
+worker process (PR_SET_PDEATHSIG) and is killed on the per-file timeout or when the client
+stops the run (a Dask Event the task polls).
+"""
+import dataclasses
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from . import batch
+from . import files
+
+DONE = ("ok", "no_face")
+POLL_SECONDS = 0.5
+
+
+@dataclasses.dataclass
+class Task:
+    """What a worker needs to process one input (plain data: it travels to the worker)."""
+    input: str
+    name: str
+    output_dir: str
+    run_id: str
+    command: list          # the Blender command, without --output-dir/--join/--name/the input
+    timeout: float
+    stop_event: str        # name of the Dask Event that stops the run
+    submitted: float       # client's time.time() at submission
+
+    def argv(self):
+        return self.command + ["--", "detect", self.input, "--output-dir", self.output_dir, "--join", self.run_id,
+                               "--name", self.name] + self.forward
+
+    forward: list = dataclasses.field(default_factory=list)
+
+
+def blender_command(blender, cli):
+    return [blender, "--background", "--factory-startup", "--disable-autoexec", "--python", cli]
+
+
+def forwarded_options(argv):
+    """The detect options to pass on to every task: everything after the inputs except the
+    options the client itself handles."""
+    out, skip = [], 0
+    own = {"--output-dir": 1, "--jobs": 1, "--shard": 1, "--scheduler": 1, "--timeout": 1, "--blender": 1,
+           "--resume": 0, "--join": 1, "--name": 1}
+    for i, a in enumerate(argv):
+        if skip:
+            skip -= 1
+            continue
+        key = a.split("=", 1)[0]
+        if key in own:
+            skip = own[key] if "=" not in a else 0
+            continue
+        out.append(a)
+    return out
+
+
+def is_done(item, settings_dict, exports):
+    """Whether an input already has a complete output that is newer than it, from the same
+    settings and exports: its report says ok or no_face, every file it lists exists, and none is
+    older than the input. What --resume skips."""
+    rep = batch.read_report(item.report)
+    if rep is None or rep.get("status") not in DONE or rep.get("name") != item.name:
+        return False
+    if rep.get("settings") != settings_dict:
+        return False
+    outputs = rep.get("outputs") or []
+    wanted = set(item.outputs[:-1])
+    if not wanted <= set(outputs):
+        return False
+    try:
+        since = os.path.getmtime(item.input)
+        return all(os.path.getmtime(p) >= since for p in outputs + [item.report])
+    except OSError:
+        return False
+
+
+def _die_with_parent():
+    """preexec_fn: the Blender process gets SIGKILL when the worker process that started it dies."""
+    import ctypes
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+def task_spec(task):
+    """What travels to the worker: plain data (a worker needs no FaceKeep of its own)."""
+    return {"argv": task.argv(), "input": task.input, "report": batch.report_path(task.output_dir, task.name),
+            "run_id": task.run_id, "timeout": task.timeout, "stop_event": task.stop_event,
+            "submitted": task.submitted}
+
+
+def run_task(spec):
+    """On a worker: run Blender for one input; returns its report with where and when it ran.
+    Raises RuntimeError when Blender fails without a report of this run (the client's retry
+    runs it again, elsewhere when Dask chooses). Uses nothing of FaceKeep (it is sent to the
+    workers by value): only the standard library and distributed."""
+    started = time.time()
+    worker = stop = None
+    try:
+        from distributed import Event, get_worker
+        worker = get_worker().address
+        stop = Event(spec["stop_event"])
+    except Exception:  # outside a worker (tests): no stop event
+        pass
+    proc = subprocess.Popen(spec["argv"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_die_with_parent, start_new_session=True)
+    reason = None
+    try:
+        while True:
+            try:
+                proc.wait(timeout=POLL_SECONDS)
+                break
+            except subprocess.TimeoutExpired:
+                pass
+            if time.time() - started > spec["timeout"]:
+                reason = f"timed out after {spec['timeout']:g} s"
+            elif stop is not None and stop.is_set():
+                reason = "stopped"
+            if reason:
+                break
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    stderr = proc.stderr.read() if proc.stderr else ""
+    rep = None
+    try:
+        with open(spec["report"], encoding="utf-8") as f:
+            rep = json.load(f)
+        if not isinstance(rep, dict) or rep.get("run_id") != spec["run_id"] or "status" not in rep:
+            rep = None
+    except (OSError, ValueError):
+        rep = None
+    ended = time.time()
+    if rep is None or reason:
+        last = [ln for ln in stderr.splitlines() if ln.startswith("facekeep") or "rror" in ln][-1:]
+        why = reason or (f"Blender exited ({proc.returncode})" + (f": {last[0]}" if last else ""))
+        raise RuntimeError(f"{os.path.basename(spec['input'])}: {why}")
+    rep["worker"] = worker
+    rep["waited_seconds"] = round(max(0.0, started - spec["submitted"]), 3)
+    rep["task_seconds"] = round(ended - started, 3)
+    return rep
+
+
+def entry(item, rep):
+    """A summary entry (the local batch's fields, plus where it ran and how long it waited)."""
+    return {"input": item.input, "name": item.name, "status": rep.get("status", "error"),
+            "message": rep.get("message", ""), "confidence": rep.get("confidence"),
+            "report": item.report if os.path.exists(item.report) else None, "outputs": rep.get("outputs", []),
+            "worker": rep.get("worker"), "waited_seconds": rep.get("waited_seconds"),
+            "task_seconds": rep.get("task_seconds"), "skipped": bool(rep.get("skipped"))}
+
+
+def summary(run_id, inputs, entries, seconds, interrupted, settings, scheduler, workers):
+    counts = {s: sum(1 for e in entries if e["status"] == s) for s in ("ok", "no_face", "error", "interrupted")}
+    return {"command": "detect", "run_id": run_id, "inputs": len(inputs), "counts": counts,
+            "seconds": round(seconds, 2), "jobs": workers, "in_process": False, "interrupted": interrupted,
+            "signal": "SIGINT" if interrupted else None, "shard": None, "settings": settings,
+            "scheduler": scheduler, "skipped": sum(1 for e in entries if e.get("skipped")),
+            "results": entries}
+
+
+def eta(done, total, elapsed):
+    if done == 0:
+        return "?"
+    left = elapsed / done * (total - done)
+    return f"{int(left // 60)}:{int(left % 60):02d}"
+
+
+def progress_line(done, total, elapsed, tty):
+    bar = ""
+    if tty:
+        width = 30
+        filled = int(width * done / max(total, 1))
+        bar = "[" + "#" * filled + "." * (width - filled) + "] "
+    return f"{bar}{done}/{total} done, {elapsed:.0f} s, ETA {eta(done, total, elapsed)}"
+
+
+def write_error_report(out, item, message):
+    rep = {"input": item.input, "name": item.name, "status": "error", "message": message, "run_id": out.run_id}
+    why = out.conflict(item.report)
+    if why is None:
+        out.write_json(item.report, rep)
+    return rep
+
+
+def dump(obj):
+    return json.dumps(obj, sort_keys=True)
+
+
+def stderr_is_tty():
+    return sys.stderr.isatty()
