@@ -86,24 +86,11 @@ def run(own, args, rest):
     import distributed
     signal.signal(signal.SIGTERM, _sigterm)  # stopped like Ctrl-C: cancel, keep what is whole
     from facekeep.core import batch, cluster, files
-    from facekeep.core.errors import FaceKeepError
 
     t0 = time.time()
     run_id = files.new_token()
-    inputs = list(args.inputs)
-    if args.shard:
-        k, n = args.shard
-        inputs = inputs[k::n]
-    try:
-        os.makedirs(args.output_dir, exist_ok=True)
-    except OSError as exc:
-        raise FaceKeepError(f"cannot create output folder {args.output_dir}: {exc.strerror}") from None
+    inputs, out, summary_path = batch.open_output(args, run_id)
     settings = batch.settings_from(args)
-    out = files.OutputDir(args.output_dir, run_id, protect=args.inputs)
-    summary_path = os.path.join(out.path, batch.SUMMARY)
-    why = out.conflict(summary_path)
-    if why:
-        raise FaceKeepError(f"cannot write the summary: {why.replace('its output ', '')}")
     out.lock(name="cluster-lock")  # no second cluster run into this folder
     out.lock(shared=True)          # no local run either, while ours runs
     try:

@@ -372,16 +372,9 @@ def _stop_signals(flag):
                 signal.signal(s, h)
 
 
-def coordinate(args, blender, cli, log=None, inline=None):
-    """Run the inputs (after --shard) in worker Blender processes; write summary.json; return the
-    exit status. Raises FaceKeepError when the run cannot start (the folder is busy or unusable).
-    inline(job): runs a job's items in this process; used when there is a single input (nothing
-    to schedule, one Blender start-up instead of two). A crash of Blender itself then ends the
-    run without a summary (exit status non-zero); with two or more inputs each runs in a worker."""
-    log = log or (lambda m: print(m, file=sys.stderr, flush=True))
-    t0 = time.time()
-    joined = getattr(args, "join", None)
-    run_id = joined or files.new_token()
+def open_output(args, run_id, summary=True):
+    """The run's inputs (after --shard), its OutputDir (created) and the summary's path (None
+    without one); FaceKeepError when the folder cannot be made or the summary not written."""
     inputs = list(args.inputs)
     if args.shard:
         k, n = args.shard
@@ -391,10 +384,23 @@ def coordinate(args, blender, cli, log=None, inline=None):
     except OSError as exc:
         raise FaceKeepError(f"cannot create output folder {args.output_dir}: {exc.strerror}") from None
     out = files.OutputDir(args.output_dir, run_id, protect=args.inputs)
-    summary_path = None if joined else os.path.join(out.path, SUMMARY)
+    summary_path = os.path.join(out.path, SUMMARY) if summary else None
     why = out.conflict(summary_path) if summary_path else None
     if why:
         raise FaceKeepError(f"cannot write the summary: {why.replace('its output ', '')}")
+    return inputs, out, summary_path
+
+
+def coordinate(args, blender, cli, log=None, inline=None):
+    """Run the inputs (after --shard) in worker Blender processes; write summary.json; return the
+    exit status. Raises FaceKeepError when the run cannot start (the folder is busy or unusable).
+    inline(job): runs a job's items in this process; used when there is a single input (nothing
+    to schedule, one Blender start-up instead of two). A crash of Blender itself then ends the
+    run without a summary (exit status non-zero); with two or more inputs each runs in a worker."""
+    log = log or (lambda m: print(m, file=sys.stderr, flush=True))
+    t0 = time.time()
+    joined = getattr(args, "join", None)
+    inputs, out, summary_path = open_output(args, joined or files.new_token(), summary=not joined)
     out.lock(shared=bool(joined))
     try:
         if not joined:  # (a cluster task leaves the temporaries to its client: other tasks are writing)

@@ -24,7 +24,6 @@ import sys
 import time
 
 from . import batch
-from . import files
 
 DONE = ("ok", "no_face")
 POLL_SECONDS = 0.5
