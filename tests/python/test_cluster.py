@@ -99,3 +99,25 @@ def test_task_returns_the_report_of_its_run(tmp_path):
     t.run_id = "OTHER"
     with pytest.raises(RuntimeError):
         cluster.run_task(cluster.task_spec(t))
+
+
+def test_a_file_that_crashes_blender_twice_is_an_error(tmp_path):
+    """The whole client on a LocalCluster with a fake Blender that segfaults: the task is
+    retried once (two runs), then the input is `error` with the reason, exit status 1."""
+    import subprocess
+    import sys
+    pytest.importorskip("distributed")
+    count = tmp_path / "runs"
+    blender = _fake_blender(tmp_path, f"echo x >> {count}; kill -SEGV $$")
+    inp = tmp_path / "a.obj"
+    inp.write_text("v 0 0 0\n")
+    out = tmp_path / "out"
+    cli = os.path.join(os.path.dirname(batch.__file__), "..", "..", "cluster.py")
+    p = subprocess.run([sys.executable, cli, "detect", str(inp), "--output-dir", str(out), "--blender", blender],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 1, p.stderr
+    summary = json.load(open(out / "summary.json"))
+    (entry,) = summary["results"]
+    assert entry["status"] == "error" and "failed twice" in entry["message"] and "-11" in entry["message"]
+    assert count.read_text().count("x") == 2
+    assert json.load(open(out / "a.report.json"))["status"] == "error"
