@@ -1,5 +1,13 @@
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc objdetect dnn)
-find_package(embree 3 REQUIRED)
+# Embree 4 (Debian 13) or 3 (Debian 12): the same code (src/occluders.cpp)
+find_package(embree 4 QUIET)
+if(embree_FOUND)
+  set(FACEKEEP_EMBREE 4)
+else()
+  find_package(embree 3 REQUIRED)
+  set(FACEKEEP_EMBREE 3)
+endif()
+message(STATUS "FaceKeep: Embree ${embree_VERSION} (API ${FACEKEEP_EMBREE})")
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(Threads REQUIRED)
 
@@ -23,6 +31,7 @@ target_include_directories(facekeep_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/incl
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(facekeep_core PUBLIC ${OpenCV_LIBS} PRIVATE embree OpenMP::OpenMP_CXX Threads::Threads)
 target_compile_options(facekeep_core PRIVATE ${FACEKEEP_WARNINGS})
+target_compile_definitions(facekeep_core PRIVATE FACEKEEP_EMBREE=${FACEKEEP_EMBREE})
 
 if(FACEKEEP_BUILD_PYTHON)
   set(Python_EXECUTABLE "${FACEKEEP_PYTHON}")

@@ -183,6 +183,21 @@ BlazeFaceDetector::BlazeFaceDetector(const std::string& model_file, const BlazeF
     } catch (const cv::Exception& e) {
         fail("model file '", model_file, "' did not load: ", e.err);
     }
+    // OpenCV 4.7+ fuses these models' channel-padding max-pool into a layer that then fails
+    // ("poolingType == PSROI || src.size[1] == dst.size[1]"; 4.6 runs them fused): one blank
+    // forward finds out, and such a build runs unfused (the same results, a little slower).
+    try {
+        const int shape[4] = {1, input_size_, input_size_, 3};
+        cv::Mat blank(4, shape, CV_32F, cv::Scalar(0));
+        std::vector<cv::Mat> out;
+        impl_->net.setInput(blank);
+        impl_->net.forward(out, impl_->outputs);
+    } catch (const cv::Exception&) {  // a net that failed once is not reused: read it again, unfused
+        impl_->net = cv::dnn::readNetFromONNX(bytes.data(), bytes.size());
+        impl_->net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
+        impl_->net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
+        impl_->net.enableFusion(false);
+    }
     if (impl_->outputs.size() != 4) fail("model file '", model_file, "' has ", impl_->outputs.size(), " outputs, not 4");
     std::sort(impl_->outputs.begin(), impl_->outputs.end());  // Identity, Identity_1, _2, _3
 }

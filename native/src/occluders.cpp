@@ -1,12 +1,19 @@
-// Occluders: Embree 3 device + scene owner.
+// Occluders: Embree device + scene owner, Embree 3 or 4 (FACEKEEP_EMBREE, set by CMake).
 //
-// Based on: the Embree 3 API (rtcNewDevice, triangle geometry, rtcOccluded1/8).
+// Based on: the Embree 3 and 4 APIs (rtcNewDevice, triangle geometry, rtcOccluded1/8,
+// rtcIntersect1). Embree 4 dropped RTCIntersectContext: the query flags moved into optional
+// RTCOccludedArguments / RTCIntersectArguments (its "Upgrading from Embree 3" notes); the
+// small Query type below hides the difference.
 // Data flow: copy positions and indices into Embree-owned buffers -> commit the
 // geometry -> attach to the scene -> release our handle -> commit the scene.
 // Errors reported through the device callback are collected and rethrown.
 #include "facekeep/occluders.h"
 
+#if FACEKEEP_EMBREE == 4
+#include <embree4/rtcore.h>
+#else
 #include <embree3/rtcore.h>
+#endif
 
 #include <cmath>
 #include <cstring>
@@ -18,6 +25,34 @@
 #include "check.h"
 
 namespace facekeep {
+namespace {
+
+// One ray query's context: Embree 3's RTCIntersectContext, Embree 4's arguments.
+struct Query {
+#if FACEKEEP_EMBREE == 4
+    RTCOccludedArguments occ;
+    RTCIntersectArguments hit;
+    explicit Query(bool coherent = false) {
+        rtcInitOccludedArguments(&occ);
+        rtcInitIntersectArguments(&hit);
+        if (coherent) occ.flags = RTC_RAY_QUERY_FLAG_COHERENT;
+    }
+    void occluded1(RTCScene s, RTCRay* r) { rtcOccluded1(s, r, &occ); }
+    void occluded8(const int* valid, RTCScene s, RTCRay8* r) { rtcOccluded8(valid, s, r, &occ); }
+    void intersect1(RTCScene s, RTCRayHit* r) { rtcIntersect1(s, r, &hit); }
+#else
+    RTCIntersectContext context;
+    explicit Query(bool coherent = false) {
+        rtcInitIntersectContext(&context);
+        if (coherent) context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    }
+    void occluded1(RTCScene s, RTCRay* r) { rtcOccluded1(s, &context, r); }
+    void occluded8(const int* valid, RTCScene s, RTCRay8* r) { rtcOccluded8(valid, s, &context, r); }
+    void intersect1(RTCScene s, RTCRayHit* r) { rtcIntersect1(s, &context, r); }
+#endif
+};
+
+}  // namespace
 
 struct Occluders::Impl {
     RTCDevice device = nullptr;
@@ -101,8 +136,7 @@ bool representable(const float* origin, const float* direction, float t_near, fl
 
 bool Occluders::occluded(const float origin[3], const float direction[3], float t_near, float t_far) const {
     if (!(t_far > t_near) || !representable(origin, direction, t_near, t_far)) return false;
-    RTCIntersectContext context;
-    rtcInitIntersectContext(&context);
+    Query query;
     RTCRay ray;
     ray.org_x = origin[0];
     ray.org_y = origin[1];
@@ -116,15 +150,13 @@ bool Occluders::occluded(const float origin[3], const float direction[3], float 
     ray.mask = std::numeric_limits<unsigned>::max();
     ray.id = 0;
     ray.flags = 0;
-    rtcOccluded1(impl_->scene, &context, &ray);
+    query.occluded1(impl_->scene, &ray);
     return ray.tfar < 0.0f;  // Embree sets tfar to -inf on a hit
 }
 
 void Occluders::occluded_batch(std::size_t n, const float* origins, const float* directions, const float* t_near,
                                const float* t_far, std::uint8_t* out) const {
-    RTCIntersectContext context;
-    rtcInitIntersectContext(&context);
-    context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    Query query(true);
     std::size_t i = 0;
     if (impl_->packets8) {
         alignas(32) RTCRay8 rays;
@@ -147,7 +179,7 @@ void Occluders::occluded_batch(std::size_t n, const float* origins, const float*
                 valid[k] = t_far[r] > t_near[r] &&
                                    representable(origins + 3 * r, directions + 3 * r, t_near[r], t_far[r]) ? -1 : 0;
             }
-            rtcOccluded8(valid, impl_->scene, &context, &rays);
+            query.occluded8(valid, impl_->scene, &rays);
             for (int k = 0; k < 8; ++k) out[i + k] = valid[k] && rays.tfar[k] < 0.0f;
         }
     }
@@ -162,8 +194,7 @@ void Occluders::intersect(std::size_t n, const float* origins, const float* dire
         const float* o = origins + 3 * i;
         const float* d = directions + 3 * i;
         if (!representable(o, d, 0.0f, std::numeric_limits<float>::infinity())) continue;
-        RTCIntersectContext context;
-        rtcInitIntersectContext(&context);
+        Query query;
         RTCRayHit rh;
         rh.ray.org_x = o[0];
         rh.ray.org_y = o[1];
@@ -180,7 +211,7 @@ void Occluders::intersect(std::size_t n, const float* origins, const float* dire
         rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
         rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
         rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-        rtcIntersect1(impl_->scene, &context, &rh);
+        query.intersect1(impl_->scene, &rh);
         if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
             t_hit[i] = rh.ray.tfar;
             triangle[i] = static_cast<std::int32_t>(rh.hit.primID);

@@ -22,7 +22,7 @@ from ..core import batch as core_batch
 from ..core import files
 from ..core.errors import FaceKeepError
 from ..core.settings import UP_AXES, Settings
-from . import export, lod, write
+from . import compat, export, lod, write
 from .compat import fix_numpy_bool
 from .job import DetectJob
 
@@ -49,19 +49,26 @@ def import_input(path, tmp):
             _check(bpy.ops.import_scene.fbx(filepath=path), "FBX")
         elif ext == ".obj":
             _check(bpy.ops.wm.obj_import(filepath=path), "OBJ")
-        elif ext == ".dae":
-            _check(bpy.ops.wm.collada_import(filepath=path), "COLLADA")
-        elif ext == ".zae":
-            with zipfile.ZipFile(path) as z:
-                z.extractall(tmp)
-            dae = [os.path.join(r, f) for r, _, fs in os.walk(tmp) for f in fs if f.lower().endswith(".dae")]
-            if not dae:
-                raise FaceKeepError(f"{path}: the .zae archive holds no .dae file")
-            _check(bpy.ops.wm.collada_import(filepath=dae[0]), "COLLADA")
-        elif ext == ".stl":
-            _check(bpy.ops.import_mesh.stl(filepath=path), "STL")
-        elif ext == ".ply":
-            _check(bpy.ops.import_mesh.ply(filepath=path), "PLY")
+        elif ext in (".dae", ".zae"):
+            op = compat.importer("COLLADA")
+            if op is None:
+                raise FaceKeepError(f"{os.path.basename(path)}: this Blender ({bpy.app.version_string}) has no "
+                                    "COLLADA importer (removed in 5.0, absent from some builds); convert the "
+                                    "file to glTF or FBX first")
+            if ext == ".zae":
+                with zipfile.ZipFile(path) as z:
+                    z.extractall(tmp)
+                dae = [os.path.join(r, f) for r, _, fs in os.walk(tmp) for f in fs if f.lower().endswith(".dae")]
+                if not dae:
+                    raise FaceKeepError(f"{path}: the .zae archive holds no .dae file")
+                path = dae[0]
+            _check(op(filepath=path), "COLLADA")
+        elif ext in (".stl", ".ply"):
+            kind = ext[1:].upper()
+            op = compat.importer(kind)
+            if op is None:
+                raise FaceKeepError(f"{os.path.basename(path)}: this Blender has no {kind} importer")
+            _check(op(filepath=path), kind)
         else:
             raise FaceKeepError(f"{path}: unsupported file type {ext}")
     except RuntimeError as exc:  # Blender's own error report, e.g. a corrupt file

@@ -1,5 +1,8 @@
-"""Work-arounds for Debian's Blender 3.4 with Debian's Python packages."""
+"""What differs between the Blenders FaceKeep runs in (3.4 to 5.x), decided at run time,
+and work-arounds for Debian's Blender 3.4 with Debian's Python packages."""
 import warnings
+
+import bpy
 
 
 def fix_numpy_bool():
@@ -10,3 +13,44 @@ def fix_numpy_bool():
         missing = not hasattr(np, "bool")
     if missing:
         np.bool = bool
+
+
+def engine_id(name):
+    """The render engine id of WORKBENCH / EEVEE / CYCLES in this Blender: EEVEE is
+    BLENDER_EEVEE before 4.2 and from 5.0, BLENDER_EEVEE_NEXT in 4.2-4.4 (read from the enum,
+    not the version, so a build that differs still works)."""
+    if name != "EEVEE":
+        return {"WORKBENCH": "BLENDER_WORKBENCH", "CYCLES": "CYCLES"}[name]
+    items = {e.identifier for e in bpy.types.RenderSettings.bl_rna.properties["engine"].enum_items}
+    for candidate in ("BLENDER_EEVEE_NEXT", "BLENDER_EEVEE"):
+        if candidate in items:
+            return candidate
+    return "BLENDER_EEVEE"
+
+
+def _operator(path):
+    """bpy.ops.a.b when this Blender has it, else None."""
+    mod, name = path.split(".")
+    ops = getattr(bpy.ops, mod)
+    return getattr(ops, name) if hasattr(ops, name) and _exists(getattr(ops, name)) else None
+
+
+def _exists(op):
+    try:
+        op.get_rna_type()
+        return True
+    except (KeyError, AttributeError, RuntimeError):
+        return False
+
+
+def importer(kind):
+    """The import operator for STL, PLY or COLLADA in this Blender (the C++ wm.* ones where
+    present, the old Python add-on ones before), or None when this Blender has none (COLLADA
+    is absent from some builds and removed in 5.0)."""
+    choices = {"STL": ("wm.stl_import", "import_mesh.stl"), "PLY": ("wm.ply_import", "import_mesh.ply"),
+               "COLLADA": ("wm.collada_import",)}[kind]
+    for path in choices:
+        op = _operator(path)
+        if op is not None:
+            return op
+    return None

@@ -17,8 +17,8 @@ from mathutils import Matrix, Vector
 from ..core.errors import FaceKeepError
 from ..core.images import read_bmp
 from ..core.pipeline import RenderedView
+from . import compat
 
-ENGINE_IDS = {"WORKBENCH": "BLENDER_WORKBENCH", "EEVEE": "BLENDER_EEVEE", "CYCLES": "CYCLES"}
 # A flat, dark world: the detector searches only the part of an image that differs from a flat
 # background (native/src/detector.cpp), and a dark one keeps the silhouette's contrast.
 BACKGROUND = (0.05, 0.05, 0.05)
@@ -236,7 +236,7 @@ class BlenderRenderer:
         sh = sc.display.shading
         sc.view_layers[0].material_override = None
         if pass_name == "realistic":
-            sc.render.engine = ENGINE_IDS[s.engine]
+            sc.render.engine = compat.engine_id(s.engine)
             sh.color_type = 'TEXTURE'
         elif pass_name == "shading":
             sc.render.engine = 'BLENDER_WORKBENCH'

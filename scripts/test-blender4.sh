@@ -1,0 +1,85 @@
+#!/usr/bin/env bash
+# Builds and tests FaceKeep against Debian 13's Blender 4.3 (Python 3.13, Embree 4, OpenCV
+# 4.10) in a Debian 13 root made with debootstrap, cached between runs on one machine:
+#   FACEKEEP_TRIXIE_ROOT (default /var/cache/facekeep/trixie) is rebuilt when missing or when
+#   its package list changed. Needs root (debootstrap, chroot, mount) and Debian's archive.
+# The module is built for Python 3.13 into build-trixie/ and addon/facekeep/ (next to the
+# host's cpython-311 one; each Python loads only its own). Runs the GoogleTest suite, pytest
+# and tests/blender/run.sh inside the root (the samples the host built are shared).
+# Exit status non-zero when anything fails.
+set -uo pipefail
+cd "$(dirname "$0")/.."
+REPO=$(pwd)
+ROOT=${FACEKEEP_TRIXIE_ROOT:-/var/cache/facekeep/trixie}
+MIRROR=${FACEKEEP_DEBIAN_MIRROR:-http://deb.debian.org/debian}
+PACKAGES="blender cmake ninja-build g++ pkg-config libopencv-dev opencv-data libembree-dev libglm-dev
+pybind11-dev python3-dev python3-numpy python3-pytest libgtest-dev libgmock-dev libegl1 libgl1-mesa-dri"
+PACKAGES=$(echo $PACKAGES)  # one line
+t0=$(date +%s)
+
+if [ "$(id -u)" -ne 0 ]; then
+  echo "test-blender4: needs root (debootstrap, chroot, mount); skipped" >&2
+  exit 1
+fi
+
+mounted=()
+cleanup() {
+  for ((i=${#mounted[@]}-1; i>=0; i--)); do umount -l "${mounted[$i]}" 2>/dev/null; done
+}
+trap cleanup EXIT
+bind() {  # bind SRC DST: mount and remember, so the EXIT trap unmounts it
+  mkdir -p "$2" && mount --bind "$1" "$2" && mounted+=("$2")
+}
+
+if [ ! -f "$ROOT/.facekeep-packages" ] || [ "$(cat "$ROOT/.facekeep-packages")" != "$PACKAGES" ]; then
+  echo "== Debian 13 root: building $ROOT (debootstrap trixie, then: $PACKAGES)"
+  command -v debootstrap >/dev/null || DEBIAN_FRONTEND=noninteractive apt-get install -y -q debootstrap || exit 1
+  new="$ROOT.new"
+  rm -rf --one-file-system "$new"
+  debootstrap --variant=minbase trixie "$new" "$MIRROR" >/dev/null || { echo "debootstrap failed" >&2; exit 1; }
+  cp /etc/resolv.conf "$new/etc/resolv.conf"
+  mount -t proc proc "$new/proc" && mounted+=("$new/proc")
+  chroot "$new" /bin/sh -c "apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -q \
+      --no-install-recommends $PACKAGES >/dev/null" || { echo "apt-get in the root failed" >&2; exit 1; }
+  chroot "$new" apt-get clean
+  cleanup
+  mounted=()
+  echo "$PACKAGES" > "$new/.facekeep-packages"
+  if [ -d "$ROOT" ]; then
+    if findmnt -rn -o TARGET | grep -q "^$ROOT/"; then
+      echo "test-blender4: $ROOT still has mounts; not replacing it" >&2
+      exit 1
+    fi
+    rm -rf --one-file-system "$ROOT"
+  fi
+  mv "$new" "$ROOT"
+  echo "root ready in $(( $(date +%s) - t0 )) s"
+else
+  echo "== Debian 13 root: cached in $ROOT"
+fi
+
+mount -t proc proc "$ROOT/proc" && mounted+=("$ROOT/proc")
+bind /dev "$ROOT/dev"
+bind /dev/shm "$ROOT/dev/shm"
+bind "$REPO" "$ROOT/src"
+mkdir -p "$ROOT/tmp" && chmod 1777 "$ROOT/tmp"
+
+echo "== in Debian 13: $(chroot "$ROOT" blender --version 2>/dev/null | head -1), $(chroot "$ROOT" python3 --version)"
+t1=$(date +%s)
+chroot "$ROOT" /usr/bin/env -i HOME=/root PATH=/usr/sbin:/usr/bin:/sbin:/bin LANG=C.UTF-8 \
+    FACEKEEP_BUILD_DIR=build-trixie /bin/bash -c '
+  set -uo pipefail
+  cd /src
+  status=0
+  bash scripts/build.sh >/tmp/build.log 2>&1 || { tail -30 /tmp/build.log; exit 1; }
+  echo "built in $(( $(date +%s) - '"$t1"' )) s"
+  echo "== native tests (GoogleTest, Debian 13)"
+  ctest --test-dir build-trixie --output-on-failure -j2 | tail -3 || status=1
+  echo "== python tests (pytest, Python 3.13)"
+  python3 -m pytest -q tests/python -p no:cacheprovider || status=1
+  echo "== blender tests (Blender 4.3)"
+  bash tests/blender/run.sh || status=1
+  exit $status'
+status=$?
+echo "test-blender4: $(( $(date +%s) - t0 )) s in all, status $status"
+exit $status
