@@ -15,7 +15,10 @@ and how long the task waited); exit status 0 when every input was processed, 1 w
 failed or the run was stopped or could not start, 2 for a usage error.
 """
 import argparse
+import json
 import os
+import signal
+import subprocess
 import sys
 import time
 
@@ -25,6 +28,78 @@ sys.path.insert(0, HERE)
 USAGE = ("usage: python3 addon/cluster.py detect INPUT... --output-dir DIR [--scheduler tcp://HOST:PORT] "
          "[--resume] [--timeout S] [--blender PATH] [detect options]")
 
+
+# -- the task: it runs on the workers, sent by value (this is the client's __main__), so it
+# uses only the standard library and distributed, nothing of FaceKeep ----------------------
+
+POLL_SECONDS = 0.5
+
+
+def _die_with_parent():
+    """preexec_fn: the Blender process gets SIGKILL when the worker process that started it dies."""
+    import ctypes
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+def run_task(spec):
+    """On a worker: run Blender for one input; returns its report with where and when it ran.
+    The Blender process dies with the worker process (PR_SET_PDEATHSIG) and is killed on the
+    per-file timeout or when the client stops the run (a Dask Event polled here). Raises
+    RuntimeError when Blender fails without a report of this run (the client's retry runs it
+    again, elsewhere when Dask chooses)."""
+    started = time.time()
+    worker = stop = None
+    try:
+        from distributed import Event, get_worker
+        worker = get_worker().address
+        stop = Event(spec["stop_event"])
+    except Exception:  # outside a worker (tests): no stop event
+        pass
+    proc = subprocess.Popen(spec["argv"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_die_with_parent, start_new_session=True)
+    reason = None
+    try:
+        while True:
+            try:
+                proc.wait(timeout=POLL_SECONDS)
+                break
+            except subprocess.TimeoutExpired:
+                pass
+            if time.time() - started > spec["timeout"]:
+                reason = f"timed out after {spec['timeout']:g} s"
+            elif stop is not None and stop.is_set():
+                reason = "stopped"
+            if reason:
+                break
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    stderr = proc.stderr.read() if proc.stderr else ""
+    rep = None
+    try:
+        with open(spec["report"], encoding="utf-8") as f:
+            rep = json.load(f)
+        if not isinstance(rep, dict) or rep.get("run_id") != spec["run_id"] or "status" not in rep:
+            rep = None
+    except (OSError, ValueError):
+        rep = None
+    ended = time.time()
+    if rep is None or reason:
+        last = [ln for ln in stderr.splitlines() if ln.startswith("facekeep") or "rror" in ln][-1:]
+        why = reason or (f"Blender exited ({proc.returncode})" + (f": {last[0]}" if last else ""))
+        raise RuntimeError(f"{os.path.basename(spec['input'])}: {why}")
+    rep["worker"] = worker
+    rep["waited_seconds"] = round(max(0.0, started - spec["submitted"]), 3)
+    rep["task_seconds"] = round(ended - started, 3)
+    return rep
+
+
+
+# -- the client ----------------------------------------------------------------------------
 
 def parse(argv):
     from facekeep.core import batch
@@ -82,7 +157,6 @@ def _sigterm(signum, frame):
 
 
 def run(own, args, rest):
-    import signal
     import distributed
     signal.signal(signal.SIGTERM, _sigterm)  # stopped like Ctrl-C: cancel, keep what is whole
     from facekeep.core import batch, cluster, files
@@ -101,7 +175,6 @@ def run(own, args, rest):
 
 
 def _run(own, args, rest, t0, run_id, inputs, settings, out, summary_path, distributed, batch, cluster):
-    import cloudpickle
     items = batch.plan(inputs, list(args.inputs), out, args.export)
     results, entries = {}, {}
     for item in items:
@@ -118,7 +191,6 @@ def _run(own, args, rest, t0, run_id, inputs, settings, out, summary_path, distr
         log(f"[facekeep] --resume: {len(skipped)} input(s) already done, {len(todo)} to do")
 
     os.environ["PYTHONPATH"] = os.pathsep.join([HERE] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
-    cloudpickle.register_pickle_by_value(cluster)  # run_task goes by value: workers need no FaceKeep
     local = None
     if own.scheduler:
         client = distributed.Client(own.scheduler, timeout=30)
@@ -148,7 +220,7 @@ def _run(own, args, rest, t0, run_id, inputs, settings, out, summary_path, distr
         for item in todo:
             task = cluster.Task(item.input, item.name, out.path, run_id, command, own.timeout, stop.name, time.time(),
                                 forward)
-            fut = client.submit(cluster.run_task, cluster.task_spec(task), resources={"blender": 1}, retries=1, pure=False,
+            fut = client.submit(run_task, cluster.task_spec(task), resources={"blender": 1}, retries=1, pure=False,
                                 key=f"facekeep-{item.name}-{run_id}")
             futures[fut] = item
         done = 0
@@ -180,7 +252,7 @@ def _run(own, args, rest, t0, run_id, inputs, settings, out, summary_path, distr
             log("[facekeep] interrupted: cancelling the remaining tasks")
             stop.set()
             client.cancel(list(futures))
-            time.sleep(2 * cluster.POLL_SECONDS + 1)  # the running tasks kill their Blender
+            time.sleep(2 * POLL_SECONDS + 1)  # the running tasks kill their Blender
     finally:
         client.close()
         if local is not None:

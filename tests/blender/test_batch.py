@@ -37,11 +37,31 @@ for i in (1, 2):
     inputs.append(dst)
 bpy.ops.wm.read_factory_settings(use_empty=True)
 bpy.ops.mesh.primitive_uv_sphere_add(segments=24, ring_count=12)
+
+
+def operator(*paths):
+    """The first of these operators this Blender has (the STL/PLY exporters moved to wm.* in
+    4.x; COLLADA is missing from Debian 13's build and gone in 5.0), or None."""
+    for path in paths:
+        mod, name = path.split(".")
+        op = getattr(getattr(bpy.ops, mod), name)
+        try:
+            op.get_rna_type()
+            return op
+        except (AttributeError, KeyError):
+            continue
+    return None
+
+
+collada = operator("wm.collada_export")
 exports = {"sphere.obj": lambda p: bpy.ops.wm.obj_export(filepath=p, export_materials=False),
-           "sphere.stl": lambda p: bpy.ops.export_mesh.stl(filepath=p),
-           "sphere.ply": lambda p: bpy.ops.export_mesh.ply(filepath=p),
+           "sphere.stl": lambda p: operator("wm.stl_export", "export_mesh.stl")(filepath=p),
+           "sphere.ply": lambda p: operator("wm.ply_export", "export_mesh.ply")(filepath=p),
            "sphere.fbx": lambda p: bpy.ops.export_scene.fbx(filepath=p),
-           "sphere.dae": lambda p: bpy.ops.wm.collada_export(filepath=p)}
+           # without a COLLADA exporter: a small valid file, which this Blender cannot import
+           "sphere.dae": (lambda p: collada(filepath=p)) if collada else (lambda p: open(p, "w").write(
+               '<?xml version="1.0"?><COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" '
+               'version="1.4.1"><asset/><scene/></COLLADA>'))}
 for name, fn in exports.items():
     fn(os.path.join(work, name))
     inputs.append(os.path.join(work, name))
@@ -63,9 +83,13 @@ print(err[-3000:])
 fkt.check(code == 1, f"exit status 1 when one input failed (got {code})")
 summary = json.load(open(os.path.join(out, "summary.json")))
 by_name = {os.path.basename(e["input"]): e for e in summary["results"]}
-fkt.check(summary["counts"]["error"] == 1 and by_name["corrupt.blend"]["status"] == "error",
+failing = 1 if collada else 2  # the corrupt file (and the .dae where there is no importer)
+fkt.check(summary["counts"]["error"] == failing and by_name["corrupt.blend"]["status"] == "error",
           f"the corrupt file is the one error ({summary['counts']})")
-fkt.check(summary["counts"]["ok"] + summary["counts"]["no_face"] == 9, "the nine others were processed")
+fkt.check(summary["counts"]["ok"] + summary["counts"]["no_face"] == 10 - failing, "the others were processed")
+if not collada:
+    fkt.check(by_name["sphere.dae"]["status"] == "error" and "COLLADA" in by_name["sphere.dae"]["message"],
+              f"no COLLADA importer: a clear message ({by_name['sphere.dae']['message']})")
 fkt.check(by_name["victim1.blend"]["status"] == "ok" and by_name["sphere.obj"]["status"] == "no_face",
           "the victim has a face, the sphere has none")
 fkt.check("could not be read" in by_name["corrupt.blend"]["message"],
@@ -104,7 +128,8 @@ fkt.check(code == 2, f"an unknown command is a usage error (exit {code})")
 out3 = os.path.join(work, "out3")
 code, err = run("detect", *inputs[2:8], "--output-dir", out3, "--shard", "1/3", *FAST)
 summary = json.load(open(os.path.join(out3, "summary.json")))
-fkt.check(code == 0 and [os.path.basename(e["input"]) for e in summary["results"]] ==
+shard_has_dae = "sphere.dae" in [os.path.basename(p) for p in inputs[2:8][1::3]]
+fkt.check(code == (1 if shard_has_dae and not collada else 0) and [os.path.basename(e["input"]) for e in summary["results"]] ==
           [os.path.basename(p) for p in inputs[2:8][1::3]], f"--shard 1/3 ({err[-300:]})")
 shutil.rmtree(work)
 fkt.done()

@@ -5,9 +5,17 @@ import os
 import stat
 import time
 
+import importlib.util
+
 import pytest
 
 from facekeep.core import batch, cluster, files
+
+# the task lives in addon/cluster.py (the client's __main__, sent to workers by value)
+_spec = importlib.util.spec_from_file_location(
+    "facekeep_cluster_main", os.path.join(os.path.dirname(batch.__file__), "..", "..", "cluster.py"))
+entry = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(entry)
 
 
 def test_forwarded_options_drop_the_clients_own():
@@ -76,7 +84,7 @@ def test_task_raises_when_blender_fails_without_a_report(tmp_path):
     blender = _fake_blender(tmp_path, "echo 'facekeep: boom' >&2; exit 3")
     t = cluster.Task(str(tmp_path / "a.obj"), "a", str(tmp_path), "RUN", [blender], 30, "stop", time.time())
     with pytest.raises(RuntimeError, match=r"exited \(3\): facekeep: boom"):
-        cluster.run_task(cluster.task_spec(t))
+        entry.run_task(cluster.task_spec(t))
 
 
 def test_task_timeout_kills_blender(tmp_path):
@@ -84,7 +92,7 @@ def test_task_timeout_kills_blender(tmp_path):
     t = cluster.Task(str(tmp_path / "a.obj"), "a", str(tmp_path), "RUN", [blender], 1.0, "stop", time.time())
     t0 = time.time()
     with pytest.raises(RuntimeError, match="timed out"):
-        cluster.run_task(cluster.task_spec(t))
+        entry.run_task(cluster.task_spec(t))
     assert time.time() - t0 < 10
 
 
@@ -93,12 +101,12 @@ def test_task_returns_the_report_of_its_run(tmp_path):
     script = f"cat > {tmp_path}/a.report.json <<'E'\n{json.dumps(rep)}\nE"
     t = cluster.Task(str(tmp_path / "a.obj"), "a", str(tmp_path), "RUN", [_fake_blender(tmp_path, script)], 30,
                      "stop", time.time() - 2)
-    got = cluster.run_task(cluster.task_spec(t))
+    got = entry.run_task(cluster.task_spec(t))
     assert got["status"] == "ok" and got["waited_seconds"] >= 2 and "task_seconds" in got
     # a report of another run does not count
     t.run_id = "OTHER"
     with pytest.raises(RuntimeError):
-        cluster.run_task(cluster.task_spec(t))
+        entry.run_task(cluster.task_spec(t))
 
 
 def test_a_file_that_crashes_blender_twice_is_an_error(tmp_path):

@@ -11,22 +11,18 @@ task per input. A task runs the single-input Blender command on its worker:
 
 which writes DIR/NAME.* under temporary names and renames each file when it is complete
 (core/files.py), so a task that runs twice (a worker lost after finishing, a retry) leaves
-whole files, never half-written or doubled ones. The Blender process dies with its task's
-worker process (PR_SET_PDEATHSIG) and is killed on the per-file timeout or when the client
-stops the run (a Dask Event the task polls).
+whole files, never half-written or doubled ones. The task itself (run_task) lives in
+addon/cluster.py, the client's __main__: Dask sends functions of __main__ by value, so the
+scheduler and the workers need no FaceKeep of their own.
 """
 import dataclasses
 import json
 import os
-import signal
-import subprocess
 import sys
-import time
 
 from . import batch
 
 DONE = ("ok", "no_face")
-POLL_SECONDS = 0.5
 
 
 @dataclasses.dataclass
@@ -90,73 +86,11 @@ def is_done(item, settings_dict, exports):
         return False
 
 
-def _die_with_parent():
-    """preexec_fn: the Blender process gets SIGKILL when the worker process that started it dies."""
-    import ctypes
-    try:
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    except OSError:
-        pass
-
-
 def task_spec(task):
     """What travels to the worker: plain data (a worker needs no FaceKeep of its own)."""
     return {"argv": task.argv(), "input": task.input, "report": batch.report_path(task.output_dir, task.name),
             "run_id": task.run_id, "timeout": task.timeout, "stop_event": task.stop_event,
             "submitted": task.submitted}
-
-
-def run_task(spec):
-    """On a worker: run Blender for one input; returns its report with where and when it ran.
-    Raises RuntimeError when Blender fails without a report of this run (the client's retry
-    runs it again, elsewhere when Dask chooses). Uses nothing of FaceKeep (it is sent to the
-    workers by value): only the standard library and distributed."""
-    started = time.time()
-    worker = stop = None
-    try:
-        from distributed import Event, get_worker
-        worker = get_worker().address
-        stop = Event(spec["stop_event"])
-    except Exception:  # outside a worker (tests): no stop event
-        pass
-    proc = subprocess.Popen(spec["argv"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=_die_with_parent, start_new_session=True)
-    reason = None
-    try:
-        while True:
-            try:
-                proc.wait(timeout=POLL_SECONDS)
-                break
-            except subprocess.TimeoutExpired:
-                pass
-            if time.time() - started > spec["timeout"]:
-                reason = f"timed out after {spec['timeout']:g} s"
-            elif stop is not None and stop.is_set():
-                reason = "stopped"
-            if reason:
-                break
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-    stderr = proc.stderr.read() if proc.stderr else ""
-    rep = None
-    try:
-        with open(spec["report"], encoding="utf-8") as f:
-            rep = json.load(f)
-        if not isinstance(rep, dict) or rep.get("run_id") != spec["run_id"] or "status" not in rep:
-            rep = None
-    except (OSError, ValueError):
-        rep = None
-    ended = time.time()
-    if rep is None or reason:
-        last = [ln for ln in stderr.splitlines() if ln.startswith("facekeep") or "rror" in ln][-1:]
-        why = reason or (f"Blender exited ({proc.returncode})" + (f": {last[0]}" if last else ""))
-        raise RuntimeError(f"{os.path.basename(spec['input'])}: {why}")
-    rep["worker"] = worker
-    rep["waited_seconds"] = round(max(0.0, started - spec["submitted"]), 3)
-    rep["task_seconds"] = round(ended - started, 3)
-    return rep
 
 
 def entry(item, rep):
