@@ -13,7 +13,7 @@ REPO=$(pwd)
 ROOT=${FACEKEEP_TRIXIE_ROOT:-/var/cache/facekeep/trixie}
 MIRROR=${FACEKEEP_DEBIAN_MIRROR:-http://deb.debian.org/debian}
 PACKAGES="blender cmake ninja-build g++ pkg-config libopencv-dev opencv-data libembree-dev libglm-dev
-pybind11-dev python3-dev python3-numpy python3-pytest python3-distributed libgtest-dev libgmock-dev libegl1 libgl1-mesa-dri"
+pybind11-dev python3-dev python3-numpy python3-pytest python3-distributed libgtest-dev libgmock-dev libegl1 libgl1-mesa-dri xvfb xauth"
 PACKAGES=$(echo $PACKAGES)  # one line
 t0=$(date +%s)
 
