@@ -55,6 +55,18 @@ if(FACEKEEP_BUILD_PYTHON)
                                            LIBRARY_OUTPUT_DIRECTORY_DEBUG ${FACEKEEP_ADDON_DIR})
   message(STATUS "FaceKeep: _native for ${Python_EXECUTABLE} (${Python_VERSION}) -> ${FACEKEEP_ADDON_DIR}")
 
+  # self-contained (scripts/bundle_libs.py): after every link the libraries the module loads
+  # beyond glibc are copied next to it into libs_cpXY/ with $ORIGIN run paths, so the zip
+  # works on a machine without Debian's OpenCV and Embree
+  find_program(FACEKEEP_PATCHELF patchelf)
+  if(FACEKEEP_PATCHELF)
+    add_custom_command(TARGET _native POST_BUILD
+      COMMAND ${Python_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/bundle_libs.py $<TARGET_FILE:_native>
+      VERBATIM)
+  else()
+    message(WARNING "FaceKeep: patchelf not found: the module will need the system's OpenCV and Embree")
+  endif()
+
   # an add-on zip a user installs from Blender's preferences
   set(FACEKEEP_ZIP ${PROJECT_BINARY_DIR}/facekeep-addon-${PROJECT_VERSION}.zip)
   # (a custom target is always out of date: the zip is re-made on every build)

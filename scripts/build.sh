@@ -25,3 +25,4 @@ bash scripts/fetch_models.sh || echo "build: continuing without the BlazeFace mo
 cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release -DFACEKEEP_PYTHON="$PY" \
       -DFACEKEEP_WERROR=${FACEKEEP_WERROR:-OFF} >/dev/null
 cmake --build "$BUILD_DIR"
+

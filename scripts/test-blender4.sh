@@ -13,7 +13,7 @@ REPO=$(pwd)
 ROOT=${FACEKEEP_TRIXIE_ROOT:-/var/cache/facekeep/trixie}
 MIRROR=${FACEKEEP_DEBIAN_MIRROR:-http://deb.debian.org/debian}
 PACKAGES="blender cmake ninja-build g++ pkg-config libopencv-dev opencv-data libembree-dev libglm-dev
-pybind11-dev python3-dev python3-numpy python3-pytest python3-distributed libgtest-dev libgmock-dev libegl1 libgl1-mesa-dri xvfb xauth"
+pybind11-dev python3-dev python3-numpy python3-pytest python3-distributed libgtest-dev libgmock-dev libegl1 libgl1-mesa-dri xvfb xauth patchelf"
 PACKAGES=$(echo $PACKAGES)  # one line
 t0=$(date +%s)
 
@@ -81,5 +81,9 @@ chroot "$ROOT" /usr/bin/env -i HOME=/root PATH=/usr/sbin:/usr/bin:/sbin:/bin LAN
   bash tests/blender/run.sh || status=1
   exit $status'
 status=$?
+cleanup
+mounted=()
+echo "== the zip's cp313 core in a bare Debian 13 root (no OpenCV, no Embree)"
+bash scripts/test-portable.sh "$(ls -t build-trixie/facekeep-addon-*.zip | head -1)" trixie || status=1
 echo "test-blender4: $(( $(date +%s) - t0 )) s in all, status $status"
 exit $status
