@@ -9,7 +9,7 @@ PACKAGES=(
   pybind11-dev python3-dev python3-numpy python3-pytest python3-distributed patchelf
   libgtest-dev libgmock-dev libbenchmark-dev
   blender assimp-utils
-  xvfb xauth
+  xvfb xauth debootstrap
 )
 
 missing=()
