@@ -260,14 +260,17 @@ class LandmarkOracle:
 
     HEAD = np.array([0, 0, 1.8])
 
-    def __init__(self):
+    def __init__(self, rotation=np.eye(3), field=0.6):
         r = 0.15
+        self.field = field  # cosine to the face direction within which the face is found
         c = self.HEAD
+        self.rotation = rotation  # the character was turned by it (its points are turned here)
         # eyes, nose tip, mouth, ears on the front (-Y) of the head sphere; their mirror at the back
         self.front = np.array([c + r * np.array(v) / np.linalg.norm(v) for v in
                                [(-0.35, -1, 0.25), (0.35, -1, 0.25), (0, -1, 0), (0, -1, -0.35), (-1, -0.1, 0.1),
                                 (1, -0.1, 0.1)]])
         self.back = self.front * np.array([1, -1, 1]) + np.array([0, 0, 0])
+        self.front, self.back = self.front @ rotation.T, self.back @ rotation.T
         self.renderer = None
 
     def detect(self, image):
@@ -276,7 +279,7 @@ class LandmarkOracle:
         cam_dir = np.linalg.inv(rv.view)[:3, 2]
         boxes, marks = [], []
         for pts, facing in ((self.front, np.array([0, -1.0, 0])), (self.back, np.array([0, 1.0, 0]))):
-            if cam_dir @ facing > 0.6:
+            if cam_dir @ (self.rotation @ facing) > self.field:
                 px = project(pts, rv.view, rv.projection, w, h)
                 (x0, y0), (x1, y1) = px.min(0), px.max(0)
                 boxes.append((x0, y0, x1 - x0, y1 - y0, 0.9))
@@ -306,3 +309,49 @@ def test_landmarks_reject_the_back_of_the_head_and_find_the_face(fk):
     eye = np.asarray(r.metrics.landmarks["right_eye"]["position"])
     assert np.linalg.norm(eye - oracle.front[0]) < 0.03
     assert np.asarray(r.metrics.face_direction) @ np.array([0, -1.0, 0]) > 0.9
+
+
+def test_auto_up_axis_probes_only_when_level_0_does_not_say_z(fk):
+    """Upright: level 0 (Z assumed) sees the face upright, so no probe image is rendered.
+    Lying on its back (-90 degrees about X, face to the sky): level 0 sees no face, the probe
+    finds +Y, the level-0 views are forgotten and the run is the upright one's, turned."""
+    lie = np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], float)  # -90 degrees about X: +Z -> +Y
+    out = {}
+    for name, rotation in (("upright", np.eye(3)), ("lying", lie)):
+        pos, tris, is_head, is_face = character()
+        pos = (pos.astype(np.float64) @ rotation.T).astype(np.float32)
+        oracle = LandmarkOracle(rotation)
+        det = Detection(Settings(passes=("shading",), refine=False), pos, tris, detector=oracle)
+        renderer = FakeRenderer(det.frame_points)
+        oracle.renderer = renderer
+        list(det.run(renderer))
+        out[name] = det
+    up, lying = out["upright"].result.metrics, out["lying"].result.metrics
+    assert (up.up_axis, up.up_axis_detected, up.probe_renders) == ("Z", True, 0)
+    assert (lying.up_axis, lying.up_axis_detected) == ("Y", True)
+    # the probe's six images and the forgotten level 0 (4 directions) are its cost
+    assert lying.probe_renders == 6 + 4 and lying.renders == up.renders + 10
+    assert all(abs(np.dot(v["direction"], (0, 1, 0))) < 0.99 for v in out["lying"].views)
+    w_up, w_lying = out["upright"].result.weights, out["lying"].result.weights
+    assert out["lying"].result.status == out["upright"].result.status == "ok"
+    assert np.abs(w_up - w_lying).max() < 0.05
+
+
+def test_a_face_seen_from_few_of_the_directions_that_face_it_is_doubted(fk):
+    """Confidence counts the sampling directions within 60 degrees of the face direction that
+    found it: a 'face' found only almost head-on (as the goggled Mr. Fixit's) scores lower."""
+    conf = {}
+    for field in (0.6, 0.97):
+        pos, tris, is_head, is_face = character()
+        oracle = LandmarkOracle(field=field)
+        det = Detection(Settings(passes=("shading",), refine=False, hit_threshold=50, up_axis="Z"), pos, tris,
+                        detector=oracle)
+        renderer = FakeRenderer(det.frame_points)
+        oracle.renderer = renderer
+        list(det.run(renderer))
+        m = det.result.metrics
+        conf[field] = (m.confidence, m.facing_views, m.facing_views_agreeing)
+    wide, narrow = conf[0.6], conf[0.97]
+    assert min(wide[1], narrow[1]) > 3 and wide[2] >= wide[1] - 1
+    assert narrow[2] < wide[2]
+    assert narrow[0] < 0.6 * wide[0]

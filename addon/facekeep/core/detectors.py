@@ -29,34 +29,56 @@ def model_status(model="BACK", model_dir=MODEL_DIR):
 
 
 class Sources:
-    """The detectors of a run, as one Detector (core.pipeline.Detector)."""
+    """The detectors of a run, as one Detector (core.pipeline.Detector). `closeup` is the one
+    for close-up views (HYBRID: the cascades join there), `landmark_detector` BlazeFace alone."""
 
     def __init__(self, fk, settings):
-        self.parts = []   # (first source index, detector)
-        self.names = []   # a name per source: cascade file names, then "blazeface"
+        self.parts = []   # (first source index, detector): what every view runs
+        self.names = []   # a name per source: cascade file names, then "blazeface-..."
         self.warnings = []
         self._cnn_type = fk.BlazeFace
+        cascades = []
         try:
-            if settings.detector in ("CASCADES", "BOTH"):
+            if settings.detector in ("CASCADES", "BOTH", "HYBRID"):
                 paths = settings.cascade_paths()
-                self.parts.append((len(self.names), fk.FaceDetector(paths)))
+                cascades.append((len(self.names), fk.FaceDetector(paths)))
                 self.names += [os.path.basename(p) for p in paths]
-            if settings.detector in ("CNN", "BOTH"):
-                path, message = model_status(settings.cnn_model)
-                if path is None and settings.detector == "CNN":
-                    raise FaceKeepError(message + " (or choose the cascades as detector)")
-                if path is None:
-                    self.warnings.append(message)
-                else:
-                    self.parts.append((len(self.names), fk.BlazeFace(path)))
-                    self.names.append("blazeface-" + settings.cnn_model.lower())
+            cnn = []
+            if settings.detector in ("CNN", "BOTH", "HYBRID"):
+                models = ("BACK", "FRONT") if settings.cnn_model == "BOTH" else (settings.cnn_model,)
+                for model in models:
+                    path, message = model_status(model)
+                    if path is None and settings.detector == "CNN":
+                        raise FaceKeepError(message + " (or choose the cascades as detector)")
+                    if path is None:
+                        self.warnings.append(message)
+                    else:
+                        cnn.append((len(self.names), fk.BlazeFace(path)))
+                        self.names.append("blazeface-" + model.lower())
         except ValueError as exc:
             raise FaceKeepError(str(exc)) from exc
+        # HYBRID: the cascades only where the face fills the frame (they need ~5x the CNN's
+        # time per image and miss the small faces of full-body views); without a CNN everywhere
+        self.parts = cnn if settings.detector == "HYBRID" and cnn else cascades + cnn
+        self.closeup_parts = cascades + cnn
+
+    def _subset(self, parts):
+        sub = Sources.__new__(Sources)
+        sub.parts, sub.closeup_parts, sub.names, sub.warnings, sub._cnn_type = \
+            parts, parts, self.names, [], self._cnn_type
+        return sub
 
     @property
     def landmark_detector(self):
-        """The part that gives landmarks (BlazeFace), or None: the up-axis probe needs only it."""
-        return next((det for _, det in self.parts if isinstance(det, self._cnn_type)), None)
+        """The parts that give landmarks (BlazeFace), as one detector, or None: the up-axis probe
+        needs only them."""
+        parts = [(first, det) for first, det in self.closeup_parts if isinstance(det, self._cnn_type)]
+        return self._subset(parts) if parts else None
+
+    @property
+    def closeup(self):
+        """The detector for close-up views."""
+        return self._subset(self.closeup_parts)
 
     def detect(self, image):
         boxes, source, landmarks = [], [], []

@@ -72,6 +72,8 @@ class Metrics:
     agreeing_sampling_views: int
     boxes_on_face: int
     box_share_on_face: float
+    facing_views: int            # sampling directions within 60 degrees of the face direction (0: unknown)
+    facing_views_agreeing: int   # of them, those whose boxes landed on the face region
     sources_agreeing: list       # names of the detectors (cascade files, blazeface) with boxes on the face
     passes_agreeing: list
     biased_max_score: float      # thesis §3.6.3
@@ -142,6 +144,11 @@ FULL_AGREEMENT_DIRECTIONS = 3
 # of the issue-4 samples only Sydney (0.10) and Mr. Fixit (0.17) were below 0.5, every other
 # one was at least 0.63.
 HEAD_CLOSEUP_FACTOR = 2.0
+# A sampling direction within 60 degrees of where the face looks should see it: BlazeFace found
+# the samples' faces in 61 of 72 renders at +-60 degrees of yaw (issue 8's measurement); a
+# goggled monster's "face" was found from 2 of its 7 such directions, every real sample's from
+# all or all but one.
+FACING_COSINE = 0.5
 # A face needs boxes from at least this many distinct directions: one box, or boxes from one
 # direction only (a frontal view gives 3-4 from cascades x passes), never make a face.
 MIN_AGREEING_DIRECTIONS = 2
@@ -174,6 +181,11 @@ def pixel_rays(view, projection, width, height, pixels):
         c = np.stack([x, y, np.full_like(x, z), np.ones_like(x)], axis=1) @ inv.T
         ends.append(c[:, :3] / c[:, 3:4])
     return ends[0], ends[1] - ends[0]
+
+
+def nearest_axis(v):
+    """The name of the axis (core.settings.UP_AXES) nearest to the direction v."""
+    return max(UP_AXES, key=lambda n: float(np.asarray(UP_AXES[n], np.float64) @ np.asarray(v, np.float64)))
 
 
 def smoothstep(x):
@@ -287,7 +299,8 @@ class Detection:
             self.renders += 1
             self.timings["render"] += time.perf_counter() - t
             t = time.perf_counter()
-            found = self.detector.detect(rv.image)
+            detector = getattr(self.detector, "closeup", self.detector) if kind == "refine" else self.detector
+            found = detector.detect(rv.image)
             self.timings["detect"] += time.perf_counter() - t
             t = time.perf_counter()
             h, w = rv.image.shape[:2]
@@ -416,12 +429,25 @@ class Detection:
         return dirs
 
     def _agreement(self, region):
-        """Confidence from agreement: which boxes and directions put score on the region."""
+        """Confidence from agreement: which boxes and directions put score on the region, and,
+        once the landmarks say where the face looks, which share of the sampling directions
+        that face it (within the detector's field, FACING_COSINE) found it there.
+
+        Returns (confidence, boxes on the region, agreeing sampling directions, box share,
+        (facing sampling directions, of them agreeing) or None)."""
         on_region = [b for b in self.accepted_boxes() if b["vertices"].size and region[b["vertices"]].any()]
-        agree_dirs = len({b["view"] for b in on_region if b["kind"] == "sampling"})
+        agreeing = {b["view"] for b in on_region if b["kind"] == "sampling"}
         share = len(on_region) / len(self.boxes) if self.boxes else 0.0
-        confidence = min(1.0, agree_dirs / FULL_AGREEMENT_DIRECTIONS) * share if region.any() else 0.0
-        return confidence, on_region, agree_dirs, share
+        confidence = min(1.0, len(agreeing) / FULL_AGREEMENT_DIRECTIONS) * share if region.any() else 0.0
+        facing = self.face_direction(on_region)
+        seen = None
+        if facing is not None:
+            expected = [i for i, v in enumerate(self.views)
+                        if v["kind"] == "sampling" and float(np.dot(v["direction"], facing)) >= FACING_COSINE]
+            seen = (len(expected), len(agreeing.intersection(expected)))
+            # Laplace's rule of succession: one or two facing directions say little either way
+            confidence *= (seen[1] + 1) / (seen[0] + 1)
+        return confidence, on_region, len(agreeing), share, seen
 
     def _landmarks_3d(self, on_region):
         """Landmarks of the boxes on the face: per kind the median of its surface points over
@@ -456,7 +482,7 @@ class Detection:
         region = filtered > 0
         weights = shape_weights(fk, self.mesh, filtered, self.positions, s)
 
-        confidence, on_region, agree_dirs, share = self._agreement(region)
+        confidence, on_region, agree_dirs, share, seen = self._agreement(region)
         agree_all = len({b["view"] for b in on_region})
         sources_agreeing = sorted({b["cascade"] for b in on_region})
         passes_agreeing = sorted({b["pass"] for b in on_region})
@@ -473,6 +499,8 @@ class Detection:
             agreeing_sampling_views=agree_dirs,
             boxes_on_face=len(on_region),
             box_share_on_face=round(float(share), 4),
+            facing_views=seen[0] if seen else 0,
+            facing_views_agreeing=seen[1] if seen else 0,
             sources_agreeing=[self.source_names[c] if c < len(self.source_names) else str(c)
                               for c in sources_agreeing],
             passes_agreeing=passes_agreeing,
@@ -566,26 +594,66 @@ class Detection:
             self.timings["detect"] += time.perf_counter() - t
         if best is None:
             return None, renders
-        axes = {name: np.asarray(v, np.float64) for name, v in UP_AXES.items()}
-        return max(axes, key=lambda n: float(axes[n] @ best[1])), renders
+        return nearest_axis(best[1]), renders
+
+    def _axis_from_boxes(self):
+        """The axis nearest to mouth -> between the eyes of the best-scoring box whose eyes and
+        mouth landed on the surface, or None."""
+        best = None
+        for b in self.boxes:
+            k = [b["marks"].get(i) for i in (0, 1, 3)]
+            if all(p is not None for p in k) and (best is None or b["neighbors"] > best[0]):
+                best = (b["neighbors"], (k[0] + k[1]) / 2 - k[2])
+        return None if best is None else nearest_axis(best[1])
+
+    def _forget_views(self):
+        """Drop what the views so far found (rendered with a wrong up axis)."""
+        self.probe_renders = self.renders  # every image so far went into finding the axis
+        self.boxes, self.views = [], []
+        self.scores = np.zeros(len(self.positions), np.float32)
+
+    def _choose_up(self, renderer, progress):
+        """AUTO up axis. Level 0 of the sampling with Z assumed comes first: when its best face's
+        landmarks say Z, nothing more is rendered (most files are Z-up). Otherwise the six-view
+        probe decides, and a level 0 rendered under a wrong axis is forgotten. Returns the
+        number of sampling levels already done."""
+        done = 0
+        self.settings = dataclasses.replace(self.settings, up_axis="Z")
+        if self.settings.sampling == "DYNAMIC":
+            yield from self._views(renderer, self.levels()[0], "sampling", None, "view (level 0)", progress)
+            done = 1
+            if self._axis_from_boxes() == "Z":
+                self.up_found = True
+                return done
+        axis, probe = self._probe_up(renderer)
+        self.renders += probe
+        self.probe_renders += probe
+        self.up_found = axis is not None
+        if axis is None:
+            axis = "Z"
+            self.warnings.append("the up axis could not be found (no face with landmarks in the probe "
+                                 "views); Z was assumed")
+        if axis != "Z" and done:
+            self._forget_views()
+            done = 0
+        self.settings = dataclasses.replace(self.settings, up_axis=axis)
+        return done
 
     def run(self, renderer):
+        levels = self.levels()
+        per_view = len(self.settings.passes)
+        refine_renders = (self.settings.refine_views if self.settings.refine else 0) * per_view
+        progress = [0, sum(len(d) for d in levels) * per_view + refine_renders]
+        done = 0
         if self.settings.up_axis == "AUTO":
-            axis, self.probe_renders = self._probe_up(renderer)
-            self.renders += self.probe_renders
-            self.up_found = axis is not None
-            if axis is None:
-                axis = "Z"
-                self.warnings.append("the up axis could not be found (no face with landmarks in the probe "
-                                     "views); Z was assumed")
-            self.settings = dataclasses.replace(self.settings, up_axis=axis)
+            done = yield from self._choose_up(renderer, progress)
+            if done == 0:
+                progress[0] = 0
         s = self.settings
         levels = self.levels()
-        per_view = len(s.passes)
-        refine_renders = (s.refine_views if s.refine else 0) * per_view
-        progress = [0, sum(len(d) for d in levels) * per_view + refine_renders]
         for number, directions in enumerate(levels):
-            yield from self._views(renderer, directions, "sampling", None, f"view (level {number})", progress)
+            if number >= done:
+                yield from self._views(renderer, directions, "sampling", None, f"view (level {number})", progress)
             if s.sampling == "DYNAMIC" and self.hit_views() >= s.hit_threshold:
                 break
         # the face region from the sampling views; close-ups (if any) then re-estimate the total

@@ -18,8 +18,8 @@ DEFAULT_CASCADES = ("haarcascades/haarcascade_frontalface_alt2.xml",
 ENGINES = ("WORKBENCH", "EEVEE", "CYCLES")
 PASSES = ("realistic", "shading", "occlusion")
 SAMPLINGS = ("DYNAMIC", "FIXED")
-DETECTORS = ("CASCADES", "CNN", "BOTH")
-CNN_MODELS = ("BACK", "FRONT")
+DETECTORS = ("CASCADES", "CNN", "BOTH", "HYBRID")
+CNN_MODELS = ("BACK", "FRONT", "BOTH")
 UP_AXES = {"X": (1, 0, 0), "Y": (0, 1, 0), "Z": (0, 0, 1), "-X": (-1, 0, 0), "-Y": (0, -1, 0), "-Z": (0, 0, -1)}
 
 
@@ -47,12 +47,14 @@ class Settings:
                                  range=(1, 1000), label="Hit Views", panel=True)
     max_level: int = setting(2, "DYNAMIC sampling: last geosphere level (0: 4 views, 1: +12, 2: +48, 3: +192)",
                              range=(0, 4), label="Max Level", panel=True)
-    resolution: int = setting(512, "square renders, pixels", range=(64, 4096), label="Resolution", panel=True)
-    detector: str = setting("BOTH", "CASCADES: OpenCV's Haar/LBP cascades (the thesis); CNN: MediaPipe's "
-                            "BlazeFace, with landmarks; BOTH: every box of both (the cascades alone when the "
+    resolution: int = setting(256, "square renders, pixels (BlazeFace reads 256 or 128)", range=(64, 4096),
+                              label="Resolution", panel=True)
+    detector: str = setting("HYBRID", "CASCADES: OpenCV's Haar/LBP cascades (the thesis); CNN: MediaPipe's "
+                            "BlazeFace, with landmarks; BOTH: every box of both in every view; HYBRID: BlazeFace "
+                            "in every view, the cascades too in the close-ups (the cascades alone when the "
                             "BlazeFace model is missing)", choices=DETECTORS, label="Detector", panel=True)
-    cnn_model: str = setting("BACK", "BlazeFace model: BACK (256 px input, smaller faces) or FRONT (128 px)",
-                             choices=CNN_MODELS)
+    cnn_model: str = setting("BOTH", "BlazeFace model: BACK (256 px input, faces small in the frame), FRONT "
+                             "(128 px, faces filling the frame: head-only models) or BOTH", choices=CNN_MODELS)
     cascades: tuple = setting(DEFAULT_CASCADES, "cascade files, relative to the cascade folder or absolute")
     cascade_dir: str = setting("", "folder holding haarcascades/ and lbpcascades/ (empty: found automatically)")
     up_axis: str = setting("AUTO", "the character's up axis; AUTO: found from BlazeFace's landmarks on six "
