@@ -25,6 +25,7 @@ USAGE = ("usage: blender --background --factory-startup --disable-autoexec --pyt
 def main(argv):
     from facekeep.core import batch
     from facekeep.core.errors import FaceKeepError
+    batch.note_startup()
     try:
         args = batch.parse(argv)
     except batch.UsageError as exc:

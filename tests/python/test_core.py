@@ -91,10 +91,52 @@ def test_dynamic_sampling_stops_after_enough_hit_directions(fk):
 
 
 def test_refinement_renders_close_ups_of_the_face(fk):
-    det, renderer, _, _, is_face = run(Settings(passes=("shading", "realistic"), refine=True, refine_views=3))
-    close_ups = [c for c in renderer.calls if c[2]]
-    assert len(close_ups) == 3 * 2  # three directions, two passes
-    assert det.result.metrics.refine_views == 3
+    for more, passes in (("ALWAYS", 2), ("WHEN_NEEDED", 1)):  # the first pass found the face
+        det, renderer, _, _, is_face = run(Settings(passes=("shading", "realistic"), refine=True, refine_views=3,
+                                                    more_passes=more))
+        close_ups = [c for c in renderer.calls if c[2]]
+        assert len(close_ups) == 3 * passes, more  # three directions
+        assert len({c[1] for c in renderer.calls}) == passes, more
+        assert det.result.metrics.refine_views == 3
+
+
+class PassOracle(OracleDetector):
+    """Finds the face only in one pass (as BlazeFace misses a blue-skinned face in the
+    textured pass but finds it in the grey one)."""
+
+    def __init__(self, positions, is_face, pass_name):
+        super().__init__(positions, is_face)
+        self.pass_name = pass_name
+
+    def detect(self, image):
+        if self.renderer.calls[-1][1] != self.pass_name:
+            return found([])
+        return super().detect(image)
+
+
+def test_the_second_pass_is_rendered_only_when_the_first_finds_too_little(fk):
+    pos, tris, is_head, is_face = character()
+    out = {}
+    for finder in ("realistic", "shading"):
+        oracle = PassOracle(pos, is_face, finder)
+        det = Detection(Settings(passes=("realistic", "shading"), refine=True, refine_views=3, up_axis="Z"),
+                        pos, tris, detector=oracle)
+        renderer = FakeRenderer(det.frame_points)
+        oracle.renderer = renderer
+        progress = list(det.run(renderer))
+        out[finder] = (det, renderer, progress)
+    det, renderer, progress = out["realistic"]
+    assert det.result.status == "ok" and {c[1] for c in renderer.calls} == {"realistic"}
+    det, renderer, progress = out["shading"]
+    assert det.result.status == "ok", det.result.message
+    # every view of the first pass (sampling levels, then the head views) was rendered again in
+    # the second, and the close-ups in both
+    first = [(c[0], c[2]) for c in renderer.calls if c[1] == "realistic"]
+    second = [(c[0], c[2]) for c in renderer.calls if c[1] == "shading"]
+    assert sorted(first) == sorted(second) and det.result.metrics.refine_views == 3
+    assert det.result.metrics.passes_agreeing == ["shading"]
+    assert progress[-1].done == progress[-1].total == det.renders
+    assert det.result.weights[is_face].mean() > 0.5
 
 
 def test_false_boxes_lower_the_confidence(fk):

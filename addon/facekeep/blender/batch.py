@@ -113,6 +113,9 @@ def process(path, name, job, settings, out):
             det = DetectJob(bpy.context, settings, objects=objs)
             result = det.run(report=lambda m: None)
             timings = dict(result.timings, load=round(load_seconds, 4))
+            startup = core_batch.take_startup()
+            if startup is not None:  # this process's Blender start-up, before the script ran
+                timings["blender_startup"] = startup
             if job["decimate"] is not None:
                 t = time.perf_counter()
                 height = write.model_height(objs, UP_AXES[result.metrics.up_axis])

@@ -34,6 +34,33 @@ from .errors import FaceKeepError
 from .settings import Settings
 from .settings import fields as settings_fields
 
+_startup = {"seconds": None}
+
+
+def process_age():
+    """Seconds since this process started (Linux /proc), or None elsewhere."""
+    try:
+        with open("/proc/self/stat") as f:
+            start_ticks = int(f.read().rsplit(")", 1)[1].split()[19])
+        with open("/proc/uptime") as f:
+            uptime = float(f.read().split()[0])
+        return max(0.0, uptime - start_ticks / os.sysconf("SC_CLK_TCK"))
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def note_startup():
+    """Called first by addon/cli.py: how long Blender took to reach our script."""
+    _startup["seconds"] = process_age()
+
+
+def take_startup():
+    """The Blender start-up seconds, once per process (the first input a process handles
+    carries it in its report), else None."""
+    seconds, _startup["seconds"] = _startup["seconds"], None
+    return None if seconds is None else round(seconds, 3)
+
+
 INPUT_EXTENSIONS = (".blend", ".glb", ".gltf", ".fbx", ".obj", ".dae", ".zae", ".stl", ".ply")
 EXPORTS = ("weights", "glb", "fbx", "obj")
 

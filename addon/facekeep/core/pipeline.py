@@ -290,10 +290,15 @@ class Detection:
 
     # -- one view -------------------------------------------------------------------------
 
-    def _process(self, renderer, direction, kind, frame=None):
-        record = {"direction": [float(x) for x in direction], "kind": kind, "boxes": 0}
-        self.views.append(record)
-        for pass_name in self.settings.passes:
+    def _process(self, renderer, direction, kind, frame=None, passes=None, record=None):
+        """Render `direction` in `passes` (default: the active ones), detect and score; record:
+        an earlier view of that direction that gets more passes."""
+        if record is None:
+            record = {"direction": [float(x) for x in direction], "kind": kind, "boxes": 0, "frame": frame,
+                      "index": len(self.views)}
+            self.views.append(record)
+        view_index = record["index"]
+        for pass_name in (passes or self.active_passes):
             t = time.perf_counter()
             rv = renderer.render(np.asarray(direction, np.float64), pass_name, frame, up=self.settings.up)
             self.renders += 1
@@ -311,7 +316,7 @@ class Detection:
                 self.fk.score_view(self.mesh, self.occluders, rv.view, rv.projection, w, h,
                                    box[None, :4], gain)
                 hit = np.flatnonzero(gain)
-                self.boxes.append({"view": len(self.views) - 1, "pass": pass_name, "kind": kind,
+                self.boxes.append({"view": view_index, "pass": pass_name, "kind": kind,
                                    "cascade": int(cascade), "neighbors": float(box[4]), "vertices": hit,
                                    "gains": gain[hit], "marks": {},
                                    "has_landmarks": marks is not None and bool(np.isfinite(marks[i]).all())})
@@ -409,12 +414,16 @@ class Detection:
         return filtered, info
 
     def _refine_directions(self, region):
-        """Close-up directions around the mean direction of the views that boxed the region."""
+        """Close-up directions around where the face looks (from the landmarks), else around
+        the mean direction of the views that boxed the region."""
         up = np.asarray(self.settings.up, float)
         acc = np.zeros(3)
-        for b in self.accepted_boxes():
-            if b["vertices"].size and region[b["vertices"]].any():
-                acc += np.asarray(self.views[b["view"]]["direction"])
+        on_region = [b for b in self.accepted_boxes() if b["vertices"].size and region[b["vertices"]].any()]
+        for b in on_region:
+            acc += np.asarray(self.views[b["view"]]["direction"])
+        facing = self.face_direction(on_region)
+        if facing is not None:
+            acc = np.asarray(facing, float)
         if np.linalg.norm(acc) < 1e-6:
             return []
         f = acc / np.linalg.norm(acc)
@@ -548,11 +557,23 @@ class Detection:
 
     def _views(self, renderer, dirs, kind, frame, label, progress):
         """Render, detect and score `dirs`; progress = [done, total], advanced in place."""
-        per_view = len(self.settings.passes)
+        per_view = len(self.active_passes)
         for d in dirs:
             self._process(renderer, d, kind, frame=frame)
             progress[0] += per_view
             yield Progress(progress[0], progress[1], f"{label} {len(self.views)}: {len(self.boxes)} boxes")
+
+    def _more_passes(self, renderer, progress):
+        """The first pass agreed too little: every later pass, over the views rendered so far,
+        and in every view from now on."""
+        extra = tuple(p for p in self.settings.passes if p not in self.active_passes)
+        self.active_passes = tuple(self.settings.passes)
+        progress[1] += len(self.views) * len(extra)
+        for record in list(self.views):
+            self._process(renderer, record["direction"], record["kind"], frame=record["frame"], passes=extra,
+                          record=record)
+            progress[0] += len(extra)
+            yield Progress(progress[0], progress[1], f"{extra[0]} pass {len(self.boxes)} boxes")
 
     def _probe_up(self, renderer):
         """AUTO up axis: render the character from the six axis directions, search each image
@@ -563,7 +584,7 @@ class Detection:
         detector = getattr(self.detector, "landmark_detector", self.detector)
         if detector is None:
             return None, 0
-        pass_name = "realistic" if "realistic" in self.settings.passes else self.settings.passes[0]
+        pass_name = self.settings.passes[0]  # the pass every view renders
         for d in np.vstack([np.eye(3), -np.eye(3)]):
             cam_up = (0.0, 1.0, 0.0) if abs(d[2]) > 0.5 else (0.0, 0.0, 1.0)
             t = time.perf_counter()
@@ -640,8 +661,11 @@ class Detection:
         return done
 
     def run(self, renderer):
+        # WHEN_NEEDED: the first pass alone until it agrees too little (core.settings)
+        self.active_passes = tuple(self.settings.passes if self.settings.more_passes == "ALWAYS"
+                                   else self.settings.passes[:1])
         levels = self.levels()
-        per_view = len(self.settings.passes)
+        per_view = len(self.active_passes)
         refine_renders = (self.settings.refine_views if self.settings.refine else 0) * per_view
         progress = [0, sum(len(d) for d in levels) * per_view + refine_renders]
         done = 0
@@ -667,6 +691,12 @@ class Detection:
             dirs = self.fk.latlong_directions(8, 1, up=s.up)
             progress[1] = progress[0] + len(dirs) * per_view + refine_renders
             yield from self._views(renderer, dirs, "sampling", top, "head view", progress)
+            filtered, info = self._timed_region()
+        if len(self.active_passes) < len(s.passes) and \
+                self._agreement(filtered > 0)[0] < HEAD_CLOSEUP_FACTOR * s.min_confidence:
+            # still little agreement: the texture may hide the face (dark or blue skin, paint)
+            yield from self._more_passes(renderer, progress)
+            per_view = len(self.active_passes)
             filtered, info = self._timed_region()
         if s.refine and filtered.any():
             region = filtered > 0

@@ -18,6 +18,7 @@ DEFAULT_CASCADES = ("haarcascades/haarcascade_frontalface_alt2.xml",
 ENGINES = ("WORKBENCH", "EEVEE", "CYCLES")
 PASSES = ("realistic", "shading", "occlusion")
 SAMPLINGS = ("DYNAMIC", "FIXED")
+MORE_PASSES = ("WHEN_NEEDED", "ALWAYS")
 DETECTORS = ("CASCADES", "CNN", "BOTH", "HYBRID")
 CNN_MODELS = ("BACK", "FRONT", "BOTH")
 UP_AXES = {"X": (1, 0, 0), "Y": (0, 1, 0), "Z": (0, 0, 1), "-X": (-1, 0, 0), "-Y": (0, -1, 0), "-Z": (0, 0, -1)}
@@ -38,7 +39,10 @@ def setting(default, help, *, range=None, choices=None, label=None, panel=False,
 class Settings:
     engine: str = setting("WORKBENCH", "render engine of the realistic (textured) pass; shading is Workbench, "
                           "occlusion Cycles", choices=ENGINES, label="Engine", panel=True)
-    passes: tuple = setting(("realistic", "shading"), "passes rendered per view", choices=PASSES)
+    passes: tuple = setting(("realistic", "shading"), "passes rendered per view, in order", choices=PASSES)
+    more_passes: str = setting("WHEN_NEEDED", "ALWAYS: every pass in every view (the thesis); WHEN_NEEDED: "
+                               "the first pass alone, the others only when its sampling views agree little "
+                               "(then over those views again and in every later view)", choices=MORE_PASSES)
     sampling: str = setting("DYNAMIC", "DYNAMIC: geosphere levels until enough views found a face; FIXED: a "
                             "latitude/longitude grid", choices=SAMPLINGS, label="Sampling", panel=True)
     n_long: int = setting(8, "FIXED sampling: longitudes", range=(1, 64), label="Longitudes", panel=True)
