@@ -29,7 +29,8 @@ class FakeRenderer:
         pts = self.positions if frame is None else frame
         c = (pts.min(0) + pts.max(0)) / 2
         half = float(np.abs(pts - c).max()) * 1.2 + 1e-6
-        up = (0, 0, 1) if abs(direction[2]) < 0.99 else (0, 1, 0)
+        if up is None or abs(np.dot(direction, up)) > 0.99:  # as the Blender renderer: the run's up
+            up = (0, 0, 1) if abs(direction[2]) < 0.99 else (0, 1, 0)
         view = look_at(c + direction * 3 * self.radius, c, up)
         self.last = RenderedView(np.zeros((self.size, self.size, 3), np.uint8), view, ortho(half, 0.01, 10 * self.radius))
         return self.last

@@ -183,6 +183,18 @@ def pixel_rays(view, projection, width, height, pixels):
     return ends[0], ends[1] - ends[0]
 
 
+def vertex_normals(positions, triangles):
+    """Area-weighted unit vertex normals (zero for a vertex of no triangle)."""
+    p = np.asarray(positions, np.float64)
+    t = np.asarray(triangles, np.int64)
+    n = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
+    out = np.zeros_like(p)
+    for k in range(3):
+        np.add.at(out, t[:, k], n)
+    length = np.linalg.norm(out, axis=1, keepdims=True)
+    return (out / np.where(length > 0, length, 1.0)).astype(np.float32)
+
+
 def nearest_axis(v):
     """The name of the axis (core.settings.UP_AXES) nearest to the direction v."""
     return max(UP_AXES, key=lambda n: float(np.asarray(UP_AXES[n], np.float64) @ np.asarray(v, np.float64)))
@@ -261,6 +273,12 @@ class Detection:
         except ValueError as exc:
             raise FaceKeepError(str(exc)) from exc
         self.positions = positions
+        self.triangles = triangles
+        self.normals = vertex_normals(positions, triangles)
+        try:  # the character alone, to find which of its triangles a ray hits
+            self.surface = self.fk.Occluders(positions, np.ascontiguousarray(triangles, np.uint32))
+        except (ValueError, TypeError) as exc:
+            raise FaceKeepError(str(exc)) from exc
         self.scores = np.zeros(len(positions), np.float32)
         self.source_names = getattr(self.detector, "names", None) or ["detector"]
         self.warnings += getattr(self.detector, "warnings", [])
@@ -315,6 +333,9 @@ class Detection:
                 # each box on its own, so that confidence can ask where every box landed
                 self.fk.score_view(self.mesh, self.occluders, rv.view, rv.projection, w, h,
                                    box[None, :4], gain)
+                has_marks = marks is not None and bool(np.isfinite(marks[i]).all())
+                if not gain.any():  # the box saw no vertex: a face inside large triangles
+                    self._surface_gains(rv, w, h, box, marks[i] if has_marks else None, gain)
                 hit = np.flatnonzero(gain)
                 self.boxes.append({"view": view_index, "pass": pass_name, "kind": kind,
                                    "cascade": int(cascade), "neighbors": float(box[4]), "vertices": hit,
@@ -324,6 +345,29 @@ class Detection:
                 if marks is not None and np.isfinite(marks[i]).all():
                     self._project_landmarks(rv, w, h, marks[i], self.boxes[-1])
             self.timings["score"] += time.perf_counter() - t
+
+    def _surface_gains(self, rv, w, h, box, marks, gain):
+        """For a box whose circle holds no vertex: the triangles under its centre and its eyes,
+        nose and mouth score instead. On a low-poly head (a face painted on a cube) the face
+        lies inside triangles whose vertices are all outside the box's circle; each such
+        triangle's vertices gain what the circle gives at that pixel. (Done for every box, it
+        cost Sydney's precision 0.54 -> 0.44 and the UFO:AI female head's recall 0.84 -> 0.82.)"""
+        x, y, bw, bh = (float(v) for v in box[:4])
+        centre, r = np.array([x + bw / 2, y + bh / 2]), max(min(bw, bh) / 2, 1e-6)
+        pts = [centre] + ([] if marks is None else [marks[k] for k in CORE_LANDMARKS])
+        pts = np.asarray(pts, np.float64)
+        g = np.clip(1.0 - np.linalg.norm(pts - centre, axis=1) / r, 0.0, 1.0)
+        origins, dirs = pixel_rays(rv.view, rv.projection, w, h, pts)
+        origins, dirs = origins.astype(np.float32), dirs.astype(np.float32)
+        t_char, prim = self.surface.intersect(origins, dirs)
+        t_all, _ = self.occluders.intersect(origins, dirs)
+        # visible: nothing else rendered lies in front of the character's surface
+        hit = np.isfinite(t_char) & (prim >= 0) & (g > 0)
+        t_char = np.where(hit, t_char, 0.0)
+        seen = hit & (t_all >= t_char - 1e-4 * np.abs(t_char) - 1e-12)
+        for k in np.flatnonzero(seen):
+            v = self.triangles[prim[k]]
+            gain[v] = np.maximum(gain[v], np.float32(g[k]))
 
     def _project_landmarks(self, rv, w, h, points, box):
         """Each landmark onto the surface: the first hit of the camera ray through its pixel
@@ -410,6 +454,12 @@ class Detection:
         s, fk = self.settings, self.fk
         self.scores = self.current_scores()
         closed = fk.close(self.mesh, self.scores, iterations=s.close_iterations)
+        facing = self.face_direction(self.accepted_boxes())
+        if facing is not None:
+            # closing fills holes in the face, never behind it: on a low-poly head one ring of
+            # neighbours is the whole head (a cube's back corners neighbour its front ones)
+            behind = (self.normals @ facing.astype(np.float32)) <= 0
+            closed = np.where(behind & (closed > self.scores), self.scores, closed).astype(np.float32)
         filtered, info = fk.filter_groups(self.mesh, closed, up=s.up, keep_distance=s.keep_distance)
         return filtered, info
 

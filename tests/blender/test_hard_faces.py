@@ -1,0 +1,116 @@
+"""Faces the samples do not cover (issue 8, "what real libraries hold"):
+
+- a face that is only texture: a low-poly figure whose cube head has a face painted on its
+  front (the MakeHuman fixture render as the texture, 8 vertices, no facial geometry) must be
+  found and weighted on the face it is painted on, with its landmarks on that face;
+- a hat brim over the eyes (a thin disc just above the MakeHuman eyes, part of the
+  character): the face keeps its weights, the brim gets little.
+"""
+import math
+import os
+import sys
+
+import bmesh
+import bpy
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import fkt  # noqa: E402
+
+from facekeep.blender.job import DetectJob  # noqa: E402
+from facekeep.core.settings import Settings  # noqa: E402
+
+FIXTURE = os.path.join(fkt.ROOT, "tests", "fixtures", "makehuman_face_512.bmp")
+# the fixture's eyes in pixels (GoogleTest BlazeFace.FindsTheFixtureFace, checked by eye)
+FIXTURE_EYES = ((227, 258), (285, 256))
+HEAD = 0.3   # cube head size, metres
+TOP = 1.7    # top of the head
+
+
+def painted_figure():
+    """A box body and a cube head whose front (-Y) shows the fixture image; every other face
+    shows the image's background corner."""
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    me = bpy.data.meshes.new("figure")
+    bm = bmesh.new()
+    body = bmesh.ops.create_cube(bm, size=1.0)["verts"]
+    bmesh.ops.scale(bm, vec=(0.45, 0.25, TOP - HEAD - 0.05), verts=body)
+    bmesh.ops.translate(bm, vec=(0, 0, (TOP - HEAD - 0.05) / 2), verts=body)
+    head = bmesh.ops.create_cube(bm, size=HEAD)["verts"]
+    bmesh.ops.translate(bm, vec=(0, 0, TOP - HEAD / 2), verts=head)
+    uv = bm.loops.layers.uv.new("UVMap")
+    head_set = set(head)
+    for f in bm.faces:
+        front = f.normal.y < -0.9 and all(v in head_set for v in f.verts)
+        for loop in f.loops:
+            co = loop.vert.co
+            loop[uv].uv = ((co.x + HEAD / 2) / HEAD, (co.z - (TOP - HEAD)) / HEAD) if front else (0.01, 0.99)
+    bm.to_mesh(me)
+    bm.free()
+    obj = bpy.data.objects.new("Figure", me)
+    bpy.context.scene.collection.objects.link(obj)
+    mat = bpy.data.materials.new("Painted")
+    mat.use_nodes = True
+    tex = mat.node_tree.nodes.new("ShaderNodeTexImage")
+    tex.image = bpy.data.images.load(FIXTURE)
+    bsdf = mat.node_tree.nodes["Principled BSDF"]
+    mat.node_tree.links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
+    mat.node_tree.nodes.active = tex
+    me.materials.append(mat)
+    return obj
+
+
+def test_a_face_painted_on_a_cube_head():
+    obj = painted_figure()
+    result = DetectJob(bpy.context, Settings(), objects=[obj]).run(report=lambda m: None)
+    fkt.check(result.status == "ok", f"painted face: {result.message}")
+    pos = np.array([v.co for v in obj.data.vertices])
+    w = result.weights
+    front = (pos[:, 1] < -HEAD / 2 + 1e-6) & (pos[:, 2] > TOP - HEAD - 1e-6)
+    fkt.check(w[front].min() >= 0.5, f"the four corners of the painted face are important ({w[front].round(2)})")
+    fkt.check(w[~front].max() < 0.5 * w[front].min() or w[~front].mean() < 0.25,
+              f"the rest of the figure much less (max {w[~front].max():.2f}, mean {w[~front].mean():.2f})")
+    marks = result.metrics.landmarks
+    fkt.check(all(k in marks for k in ("right_eye", "left_eye", "mouth")), f"landmarks found ({sorted(marks)})")
+    for name, (px, py) in zip(("right_eye", "left_eye"), FIXTURE_EYES):
+        if name not in marks:
+            continue
+        p = np.asarray(marks[name]["position"])
+        want = np.array([-HEAD / 2 + px / 512 * HEAD, -HEAD / 2, TOP - py / 512 * HEAD])
+        err = float(np.linalg.norm(p - want))
+        fkt.check(err < 0.05 * HEAD, f"{name} lands where it is painted ({p.round(3)} vs {want.round(3)}, "
+                                     f"{err / HEAD:.3f} of the head)")
+    fkt.check(result.metrics.up_axis == "Z", f"up axis {result.metrics.up_axis}")
+
+
+def test_a_hat_brim_over_the_eyes():
+    fkt.open_sample("makehuman")
+    objects = [o for o in bpy.context.scene.objects if o.type == 'MESH']
+    base = DetectJob(bpy.context, Settings(), objects=objects).run(report=lambda m: None)
+    fkt.check(base.status == "ok", f"makehuman without a hat: {base.message}")
+    eyes = [np.asarray(base.metrics.landmarks[k]["position"]) for k in ("right_eye", "left_eye")]
+    centre = (eyes[0] + eyes[1]) / 2
+    eye_distance = float(np.linalg.norm(eyes[0] - eyes[1]))
+    # a brim of 2.5 eye distances' radius, half an eye distance above the eyes, its front edge
+    # one eye distance in front of them, tilted down 10 degrees at the front
+    bpy.ops.mesh.primitive_cylinder_add(vertices=48, radius=2.5 * eye_distance, depth=0.005,
+                                        location=(centre[0], centre[1] + 1.5 * eye_distance,
+                                                  centre[2] + 0.5 * eye_distance),
+                                        rotation=(math.radians(-10), 0, 0))
+    brim = bpy.context.active_object
+    brim.name = "Brim"
+    bpy.context.view_layer.update()
+    hatted = objects + [brim]
+    result = DetectJob(bpy.context, Settings(), objects=hatted).run(report=lambda m: None)
+    fkt.check(result.status == "ok", f"makehuman with a hat brim: {result.message}")
+    n = sum(len(o.data.vertices) for o in objects)
+    w_face, w_brim = result.weights[:n], result.weights[n:]
+    core = base.weights >= 0.5
+    kept = float(((w_face >= 0.5) & core).sum() / max(core.sum(), 1))
+    fkt.check(kept >= 0.8, f"the face keeps its weights under the brim ({kept:.3f} of the w >= 0.5 set)")
+    fkt.check(w_brim.mean() < 0.25 * w_face[core].mean(),
+              f"the brim gets little (mean {w_brim.mean():.3f} vs the face's {w_face[core].mean():.3f})")
+
+
+fkt.run_tests(dict(globals()))
+fkt.done()
