@@ -275,10 +275,7 @@ class Detection:
         self.positions = positions
         self.triangles = triangles
         self.normals = vertex_normals(positions, triangles)
-        try:  # the character alone, to find which of its triangles a ray hits
-            self.surface = self.fk.Occluders(positions, np.ascontiguousarray(triangles, np.uint32))
-        except (ValueError, TypeError) as exc:
-            raise FaceKeepError(str(exc)) from exc
+        self._surface = None
         self.scores = np.zeros(len(positions), np.float32)
         self.source_names = getattr(self.detector, "names", None) or ["detector"]
         self.warnings += getattr(self.detector, "warnings", [])
@@ -345,6 +342,14 @@ class Detection:
                 if marks is not None and np.isfinite(marks[i]).all():
                     self._project_landmarks(rv, w, h, marks[i], self.boxes[-1])
             self.timings["score"] += time.perf_counter() - t
+
+    @property
+    def surface(self):
+        """The character alone, to find which of its triangles a ray hits (built when first
+        needed: most characters never need it)."""
+        if self._surface is None:
+            self._surface = self.fk.Occluders(self.positions, np.ascontiguousarray(self.triangles, np.uint32))
+        return self._surface
 
     def _surface_gains(self, rv, w, h, box, marks, gain):
         """For a box whose circle holds no vertex: the triangles under its centre and its eyes,
