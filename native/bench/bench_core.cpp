@@ -13,6 +13,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
+#include <random>
 #include <cstdio>
 #include <cstring>
 #include <map>
@@ -230,6 +231,25 @@ void BM_Simplify(benchmark::State& state) {
     set_counters(state, w);
 }
 
+// The same on a sphere whose vertices are moved along the radius by 1 % noise (seeded): no
+// two neighbouring collapses cost alike, as on scanned or sculpted characters.
+void BM_SimplifyNoisy(benchmark::State& state) {
+    Sphere s = make_sphere(static_cast<std::size_t>(state.range(0)));
+    std::mt19937 rng(2026);
+    std::normal_distribution<float> noise(0.0f, 0.01f);
+    for (std::size_t v = 0; v < s.vertices(); ++v) {
+        const float r = 1.0f + noise(rng);
+        for (int k = 0; k < 3; ++k) s.positions[3 * v + k] *= r;
+    }
+    SimplifyOptions opt;
+    opt.target_triangles = s.tris() / 10;
+    for (auto _ : state) {
+        auto r = simplify(s.positions.data(), s.vertices(), s.triangles.data(), s.tris(), nullptr, opt);
+        benchmark::DoNotOptimize(r.triangles.data());
+    }
+    state.counters["triangles"] = static_cast<double>(s.tris());
+}
+
 BENCHMARK(BM_MeshBuild)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->Complexity();
 BENCHMARK(BM_OccludersBuild)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->Complexity();
 BENCHMARK(BM_ScoreView)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->Complexity();
@@ -237,6 +257,7 @@ BENCHMARK(BM_ScoreViewWall)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchma
 BENCHMARK(BM_PostProcess)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->Complexity();
 BENCHMARK(BM_Detect3Cascades)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Simplify)->Arg(5000)->Arg(50000)->Arg(500000)->Unit(benchmark::kMillisecond)->Complexity();
+BENCHMARK(BM_SimplifyNoisy)->Arg(50000)->Arg(500000)->Unit(benchmark::kMillisecond);
 
 int main(int argc, char** argv) {
     for (int i = 1; i + 1 < argc; ++i)

@@ -217,7 +217,7 @@ std::size_t build_adjacency(const std::vector<std::uint32_t>& triangles, const s
 }  // namespace
 
 Mesh::Mesh(const float* positions, std::size_t vertex_count, const std::uint32_t* triangles,
-           std::size_t triangle_count, float weld_tolerance) {
+           std::size_t triangle_count, float weld_tolerance, bool connectivity) {
     using detail::fail;
     // check the input
     if (vertex_count == 0) fail("positions is empty: a mesh needs at least one vertex");
@@ -240,7 +240,8 @@ Mesh::Mesh(const float* positions, std::size_t vertex_count, const std::uint32_t
     if (tol > 0.0) weld_tolerant(positions_, bounds_, tol, sets);
     else weld_exact(positions_, sets);
     number_nodes(sets, vertex_count, vertex_node_, node_first_vertex_);
-    valid_triangles_ = build_adjacency(triangles_, vertex_node_, node_first_vertex_.size(), offsets_, adjacency_);
+    if (connectivity)
+        valid_triangles_ = build_adjacency(triangles_, vertex_node_, node_first_vertex_.size(), offsets_, adjacency_);
 }
 
 std::vector<std::uint32_t> Mesh::neighbors(std::size_t v) const {

@@ -17,6 +17,11 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdlib>
+#include <new>
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 #include "check.h"
 #include "facekeep/mesh.h"
@@ -28,6 +33,40 @@ constexpr double kMinTurnCos2 = 0.25882 * 0.25882;  // cos(75 degrees), squared
 constexpr double kMinSliver2 = 1e-6;                   // (2 x area / longest edge^2)^2 at least
 
 using D3 = std::array<double, 3>;
+
+// An allocator for the simplifier's big arrays (nodes, triangles, heap): above 2 MiB they are
+// 2 MiB-aligned and marked for transparent huge pages (Linux, where THP is "madvise"), so a
+// 1M-triangle run takes a few hundred page faults instead of ~40,000; measured with glibc's
+// equivalent tunable: BM_Simplify 1M median 2.29 -> 2.10 s on this VM.
+template <class T>
+struct BigAllocator {
+    using value_type = T;
+    static constexpr std::size_t kHuge = std::size_t{2} << 20;
+    BigAllocator() = default;
+    template <class U>
+    BigAllocator(const BigAllocator<U>&) {}
+    T* allocate(std::size_t n) {
+        const std::size_t bytes = n * sizeof(T);
+        if (bytes < kHuge) {
+            if (void* p = std::malloc(bytes ? bytes : 1)) return static_cast<T*>(p);
+            throw std::bad_alloc();
+        }
+        const std::size_t rounded = (bytes + kHuge - 1) / kHuge * kHuge;
+        void* p = std::aligned_alloc(kHuge, rounded);
+        if (!p) throw std::bad_alloc();
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+        madvise(p, rounded, MADV_HUGEPAGE);  // advice only: without THP nothing changes
+#endif
+        return static_cast<T*>(p);
+    }
+    void deallocate(T* p, std::size_t) { std::free(p); }
+    template <class U>
+    bool operator==(const BigAllocator<U>&) const { return true; }
+    template <class U>
+    bool operator!=(const BigAllocator<U>&) const { return false; }
+};
+template <class T>
+using BigVector = std::vector<T, BigAllocator<T>>;
 
 D3 sub(const D3& a, const D3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
 D3 cross(const D3& a, const D3& b) {
@@ -83,6 +122,7 @@ public:
     bool empty() const { return items_.empty(); }
     bool contains(std::uint32_t node) const { return place_[node] != kAbsent; }
     std::uint32_t top() const { return items_[0].node; }
+    float key(std::uint32_t node) const { return items_[place_[node]].key; }  // node must be in the heap
     void set(std::uint32_t node, float key) {
         if (place_[node] == kAbsent) {
             place_[node] = static_cast<std::uint32_t>(items_.size());
@@ -147,8 +187,8 @@ private:
         }
         put(i, it);
     }
-    std::vector<Item> items_;
-    std::vector<std::uint32_t> place_;
+    BigVector<Item> items_;
+    BigVector<std::uint32_t> place_;
 };
 
 class Simplifier {
@@ -156,7 +196,7 @@ public:
     Simplifier(const float* positions, std::size_t vertex_count, const std::uint32_t* triangles,
                std::size_t triangle_count, const float* importance, const SimplifyOptions& options)
         : opt_(options),
-          mesh_(positions, vertex_count, triangles, triangle_count, options.weld_tolerance),
+          mesh_(positions, vertex_count, triangles, triangle_count, options.weld_tolerance, /*connectivity=*/false),
           heap_(mesh_.node_count()) {
         build(positions, triangles, triangle_count, importance);
     }
@@ -168,11 +208,11 @@ public:
         while (live_triangles_ > opt_.target_triangles && !heap_.empty()) {
             const std::uint32_t u = heap_.top();
             const std::uint32_t v = node_[u].target;
-            const D3 p = node_[u].best_pos;  // placement(u, v), kept from when it was priced
+            const D3 p = placement(u, v);  // as when it was priced: u, v and their quadrics are unchanged
             const double error = collapse_error(u, v, p);
             if (error > max_error) break;
             if (!allowed(u, v, p)) {
-                blocked_[u].push_back(v);  // until u's neighbourhood changes
+                block(u, v);  // until u's neighbourhood changes
                 evaluate(u);
                 continue;
             }
@@ -272,7 +312,7 @@ private:
         // Sydney 1.24x Blender's body error at ratio 0.1, free 1.14x and 0.95x).
         for (std::uint32_t x = 0; x < n; ++x)
             if (node_[x].border || node_[x].locked) node_[x].free = 0;
-        blocked_.assign(n, {});
+        blocked_head_.assign(n, kNone);
         for (std::uint32_t x = 0; x < n; ++x) evaluate(x);
     }
 
@@ -341,10 +381,10 @@ private:
         }
         ++stamp_counter_;
         node_[u].stamp = stamp_counter_;
-        for (std::uint32_t b : blocked_[u]) node_[b].stamp = stamp_counter_;
+        for (std::uint32_t b = blocked_head_[u]; b != kNone; b = blocked_pool_[b].next)
+            node_[blocked_pool_[b].target].stamp = stamp_counter_;
         double best = std::numeric_limits<double>::infinity();
         std::uint32_t best_v = u;
-        D3 best_p{};
         for (std::uint32_t t : live_tris(u))
             for (int k = 0; k < 3; ++k) {
                 const std::uint32_t y = tri_[6 * t + k];
@@ -353,15 +393,13 @@ private:
                 if (!node_[u].free && node_[y].free) continue;  // that collapse is y -> u, y's to offer
                 const D3 p = placement(u, y);
                 const double c = cost(u, y, p);
-                if (c < best || (c == best && y < best_v)) best = c, best_v = y, best_p = p;
+                if (c < best || (c == best && y < best_v)) best = c, best_v = y;
             }
         if (best_v == u) {
             heap_.remove(u);
             return;
         }
         node_[u].target = best_v;
-        node_[u].best_cost = best;
-        node_[u].best_pos = best_p;
         heap_.set(u, static_cast<float>(best));
     }
 
@@ -474,7 +512,7 @@ private:
             node_tris_[v].push_back(t);
         }
         std::vector<std::uint32_t>().swap(tris_u);
-        std::vector<std::uint32_t>().swap(blocked_[u]);
+        blocked_head_[u] = kNone;
         node_[v].q += node_[u].q;
         node_[v].pos = p;
         node_[u].alive = 0;
@@ -492,13 +530,13 @@ private:
                 node_[x].stamp = stamp_counter_;
                 ring_.push_back(x);
             }
-        blocked_[v].clear();
+        blocked_head_[v] = kNone;
         evaluate(v);
         for (std::uint32_t x : ring_) {
             if (!node_[x].alive || node_[x].locked) continue;
             if (node_[x].target == u || node_[x].target == v || !heap_.contains(x)) {
                 // its best collapse went away or got dearer, or it had none: look again
-                blocked_[x].clear();
+                blocked_head_[x] = kNone;
                 evaluate(x);
                 continue;
             }
@@ -506,10 +544,8 @@ private:
             if (!node_[x].free && node_[v].free) continue;
             const D3 at = placement(x, v);
             const double c = cost(x, v, at);
-            if (c < node_[x].best_cost) {
+            if (static_cast<float>(c) < heap_.key(x)) {
                 node_[x].target = v;
-                node_[x].best_cost = c;
-                node_[x].best_pos = at;
                 heap_.set(x, static_cast<float>(c));
             }
         }
@@ -523,17 +559,27 @@ private:
     struct Node {
         Quadric q;
         D3 pos{};
-        double best_cost = 0.0;         // of the collapse in the heap
-        D3 best_pos{};                  // and where its survivor goes
         float weight = 0.0f;            // importance
         std::uint32_t target = 0;       // where the collapse in the heap goes
         std::uint32_t stamp = 0;        // visit marks
         std::uint8_t alive = 1, locked = 0, border = 0, free = 1;
     };
-    std::vector<Node> node_;
-    std::vector<std::uint32_t> tri_;  // per triangle: 3 nodes, then its 3 corners' input vertices
-    std::vector<std::uint8_t> tri_alive_;
-    std::vector<std::vector<std::uint32_t>> node_tris_, blocked_;
+    BigVector<Node> node_;
+    BigVector<std::uint32_t> tri_;  // per triangle: 3 nodes, then its 3 corners' input vertices
+    BigVector<std::uint8_t> tri_alive_;
+    std::vector<std::vector<std::uint32_t>> node_tris_;
+    // collapses found not allowed, per node, until its neighbourhood changes: a linked list in
+    // one pool (blocks are rare; a vector per node cost 24 bytes and a page fault per 170 nodes)
+    static constexpr std::uint32_t kNone = 0xffffffffu;
+    struct Blocked {
+        std::uint32_t target, next;
+    };
+    BigVector<std::uint32_t> blocked_head_;
+    std::vector<Blocked> blocked_pool_;
+    void block(std::uint32_t u, std::uint32_t v) {
+        blocked_pool_.push_back({v, blocked_head_[u]});
+        blocked_head_[u] = static_cast<std::uint32_t>(blocked_pool_.size() - 1);
+    }
     std::vector<std::uint32_t> count_, ring_;
     std::uint32_t stamp_counter_ = 0;
     std::vector<std::pair<std::uint32_t, std::uint32_t>> wedge_map_;

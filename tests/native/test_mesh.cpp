@@ -53,6 +53,17 @@ TEST(Mesh, SeamVerticesAreWelded) {
     EXPECT_EQ(m.component_count(), 1u);
 }
 
+// Without connectivity (the simplifier's weld): the same nodes, no one-ring.
+TEST(Mesh, WeldOnlyGivesTheSameNodes) {
+    std::vector<float> p = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0, 0, 0, 0, 1, 1, 0};
+    std::vector<std::uint32_t> t = {4, 1, 5, 0, 2, 3};
+    Mesh full(p.data(), 6, t.data(), 2), weld(p.data(), 6, t.data(), 2, 1e-6f, false);
+    EXPECT_EQ(weld.vertex_node(), full.vertex_node());
+    EXPECT_EQ(weld.node_first_vertex(), full.node_first_vertex());
+    EXPECT_TRUE(weld.node_adjacency().empty());
+    EXPECT_EQ(full.valid_triangle_count(), 2u);
+}
+
 // Triangle soup (3 vertices per triangle, as MD2/OBJ conversions give) is one piece.
 TEST(Mesh, TriangleSoupIsConnected) {
     TriMesh g = grid(4, 4, 0, 1, 0, 1, 0);

@@ -24,9 +24,13 @@ public:
     // weld_tolerance:  vertices closer than weld_tolerance x (bounding-box diagonal)
     //                  are one node; 0 joins only bit-identical positions; < 0 or
     //                  non-finite is an error.
+    // connectivity:    false builds only the weld (vertex_node, node_first_vertex): the
+    //                  simplifier keeps its own triangle lists, and the one-ring CSR is a
+    //                  quarter of a 1M-triangle Mesh's build time; node_offsets() and
+    //                  node_adjacency() are then empty and valid_triangle_count() is 0.
     // Throws std::invalid_argument naming the argument on bad input.
     Mesh(const float* positions, std::size_t vertex_count, const std::uint32_t* triangles,
-         std::size_t triangle_count, float weld_tolerance = 1e-6f);
+         std::size_t triangle_count, float weld_tolerance = 1e-6f, bool connectivity = true);
 
     std::size_t vertex_count() const { return positions_.size() / 3; }
     std::size_t triangle_count() const { return triangles_.size() / 3; }
