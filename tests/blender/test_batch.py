@@ -105,6 +105,10 @@ for stem in ("victim1", "sphere", "monkey"):
 rep = json.load(open(os.path.join(out, "victim1.report.json")))
 fkt.check(rep["objects"][0]["face_vertices"] > 0 and "render" in rep["seconds"] and rep["settings"]["max_level"] == 0,
           "a report holds objects, seconds per stage and the settings")
+reports = [json.load(open(os.path.join(out, f))) for f in files if f.endswith(".report.json")]
+startups = [r["seconds"]["blender_startup"] for r in reports if "blender_startup" in r.get("seconds", {})]
+fkt.check(1 <= len(startups) < len(reports) and all(0 < s < 60 for s in startups),
+          f"Blender's start-up is reported once per worker process ({startups} in {len(reports)} reports)")
 fkt.check(all(digest(p) == h for p, h in hashes.items()), "no input was modified")
 lines = [l for l in err.splitlines() if l.startswith("[facekeep]")]
 fkt.check(len(lines) >= 11, f"a progress line per input and a closing line ({len(lines)})")
