@@ -61,11 +61,15 @@ class Sources:
         # time per image and miss the small faces of full-body views); without a CNN everywhere
         self.parts = cnn if settings.detector == "HYBRID" and cnn else cascades + cnn
         self.closeup_parts = cascades + cnn
+        # the detector for close-up views: this one, or with the cascades added (HYBRID)
+        self.closeup = self if len(self.parts) == len(self.closeup_parts) else self._subset(self.closeup_parts)
 
     def _subset(self, parts):
+        """These parts alone, as a Sources of the same source names."""
         sub = Sources.__new__(Sources)
         sub.parts, sub.closeup_parts, sub.names, sub.warnings, sub._cnn_type = \
             parts, parts, self.names, [], self._cnn_type
+        sub.closeup = sub
         return sub
 
     @property
@@ -74,11 +78,6 @@ class Sources:
         needs only them."""
         parts = [(first, det) for first, det in self.closeup_parts if isinstance(det, self._cnn_type)]
         return self._subset(parts) if parts else None
-
-    @property
-    def closeup(self):
-        """The detector for close-up views."""
-        return self._subset(self.closeup_parts)
 
     def detect(self, image):
         boxes, source, landmarks = [], [], []
