@@ -94,4 +94,5 @@ class SimplifyResult:
 def simplify(positions: ArrayLike, triangles: ArrayLike, importance: ArrayLike | None = None,
              target_triangles: int = 0, target_ratio: float | None = None, target_error: float = ...,
              importance_factor: float = 0.0, weld_tolerance: float = 1e-6, border_weight: float = 20.0,
-             keep_positions: bool = False) -> SimplifyResult: ...
+             keep_positions: bool = False, refit_iterations: int = 2, refit_reverse_weight: float = 0.5,
+             refit_regularization: float = 0.05) -> SimplifyResult: ...

@@ -223,6 +223,7 @@ void BM_Simplify(benchmark::State& state) {
     World& w = world(static_cast<std::size_t>(state.range(0)));
     SimplifyOptions opt;
     opt.target_triangles = w.sphere.tris() / 10;
+    if (state.range(1) >= 0) opt.refit_iterations = static_cast<int>(state.range(1));
     for (auto _ : state) {
         auto r = simplify(w.sphere.positions.data(), w.sphere.vertices(), w.sphere.triangles.data(), w.sphere.tris(),
                           nullptr, opt);
@@ -256,7 +257,13 @@ BENCHMARK(BM_ScoreView)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::
 BENCHMARK(BM_ScoreViewWall)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->Complexity();
 BENCHMARK(BM_PostProcess)->Arg(10000)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond)->Complexity();
 BENCHMARK(BM_Detect3Cascades)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Simplify)->Arg(5000)->Arg(50000)->Arg(500000)->Unit(benchmark::kMillisecond)->Complexity();
+// second argument: refit rounds (-1: the default)
+BENCHMARK(BM_Simplify)
+    ->Args({5000, -1})
+    ->Args({50000, -1})
+    ->Args({500000, -1})
+    ->Args({500000, 0})
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SimplifyNoisy)->Arg(50000)->Arg(500000)->Unit(benchmark::kMillisecond);
 
 int main(int argc, char** argv) {

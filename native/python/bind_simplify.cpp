@@ -41,7 +41,8 @@ void bind_simplify(py::module_& m) {
         "simplify",
         [](py::object positions, py::object triangles, py::object importance, std::int64_t target_triangles,
            std::optional<double> target_ratio, float target_error, float importance_factor, float weld_tolerance,
-           float border_weight, bool keep_positions) {
+           float border_weight, bool keep_positions, int refit_iterations, float refit_reverse_weight,
+           float refit_regularization) {
             FloatArray p = float_array(positions, "positions", -1, 3);
             std::vector<std::uint32_t> t = index_array(triangles, "triangles");
             const std::size_t v_count = static_cast<std::size_t>(p.shape(0));
@@ -63,6 +64,9 @@ void bind_simplify(py::module_& m) {
             opt.weld_tolerance = weld_tolerance;
             opt.border_weight = border_weight;
             opt.keep_positions = keep_positions;
+            opt.refit_iterations = refit_iterations;
+            opt.refit_reverse_weight = refit_reverse_weight;
+            opt.refit_regularization = refit_regularization;
             const float* wp = importance.is_none() ? nullptr : w.data();
             py::gil_scoped_release release;
             return simplify(p.data(), v_count, t.data(), t_count, wp, opt);
@@ -71,9 +75,12 @@ void bind_simplify(py::module_& m) {
         py::arg("target_triangles") = 0, py::arg("target_ratio") = py::none(),
         py::arg("target_error") = std::numeric_limits<float>::infinity(), py::arg("importance_factor") = 0.0f,
         py::arg("weld_tolerance") = 1e-6f, py::arg("border_weight") = 20.0f, py::arg("keep_positions") = false,
+        py::arg("refit_iterations") = 2, py::arg("refit_reverse_weight") = 0.5f,
+        py::arg("refit_regularization") = 0.05f,
         R"doc(simplify(positions, triangles, importance=None, target_triangles=0, target_ratio=None,
          target_error=inf, importance_factor=0, weld_tolerance=1e-6, border_weight=20,
-         keep_positions=False) -> SimplifyResult
+         keep_positions=False, refit_iterations=2, refit_reverse_weight=0.5,
+         refit_regularization=0.05) -> SimplifyResult
 
 Edge collapses by quadric error, cost x (1 + importance_factor x importance): the result's
 triangles use a subset of the input's vertices, so everything per vertex survives exactly
@@ -85,7 +92,10 @@ Stops at target_triangles (or round(target_ratio x T)) or before the first colla
 along themselves, open borders only along the border (held by planes of border_weight), no
 triangle flips, no non-manifold edges appear. keep_positions=False lets a collapse of two free
 vertices (off open borders) place the survivor where the error is least (result.positions);
-True keeps every vertex where it was.)doc");
+True keeps every vertex where it was. After the collapses, refit_iterations rounds of a
+least-squares fit move the free survivors so the LOD's surface passes nearer the input's and
+back (refit_reverse_weight: the LOD-to-input share; refit_regularization: the pull back to
+where the collapses left them); a move that would flip a triangle is undone.)doc");
 }
 
 }  // namespace facekeep::bind

@@ -74,6 +74,45 @@ D3 cross(const D3& a, const D3& b) {
 }
 double dot(const D3& a, const D3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
+// The point of triangle abc nearest p (Ericson, Real-Time Collision Detection, 5.1.5): its
+// barycentric weights in w, the squared distance returned.
+double closest_on_triangle(const D3& p, const D3& a, const D3& b, const D3& c, double w[3]) {
+    auto at = [&](double u, double v, double x) {
+        w[0] = u, w[1] = v, w[2] = x;
+        const D3 q = {u * a[0] + v * b[0] + x * c[0], u * a[1] + v * b[1] + x * c[1], u * a[2] + v * b[2] + x * c[2]};
+        const D3 d = sub(p, q);
+        return dot(d, d);
+    };
+    const D3 ab = sub(b, a), ac = sub(c, a), ap = sub(p, a);
+    const double d1 = dot(ab, ap), d2 = dot(ac, ap);
+    if (d1 <= 0 && d2 <= 0) return at(1, 0, 0);
+    const D3 bp = sub(p, b);
+    const double d3 = dot(ab, bp), d4 = dot(ac, bp);
+    if (d3 >= 0 && d4 <= d3) return at(0, 1, 0);
+    const double vc = d1 * d4 - d3 * d2;
+    if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+        const double v = d1 / (d1 - d3);
+        return at(1 - v, v, 0);
+    }
+    const D3 cp = sub(p, c);
+    const double d5 = dot(ab, cp), d6 = dot(ac, cp);
+    if (d6 >= 0 && d5 <= d6) return at(0, 0, 1);
+    const double vb = d5 * d2 - d1 * d6;
+    if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+        const double x = d2 / (d2 - d6);
+        return at(1 - x, 0, x);
+    }
+    const double va = d3 * d6 - d5 * d4;
+    if (va <= 0 && d4 - d3 >= 0 && d5 - d6 >= 0) {
+        const double x = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return at(0, 1 - x, x);
+    }
+    const double sum = va + vb + vc;
+    if (!(sum > 0)) return at(1, 0, 0);  // zero area
+    const double v = vb / sum, x = vc / sum;
+    return at(1 - v - x, v, x);
+}
+
 // The symmetric 4x4 quadric of Garland & Heckbert: error(p) = p'Ap + 2b'p + c, with the
 // total weight (area) of its planes, so error / weight is a mean squared distance.
 struct Quadric {
@@ -220,6 +259,8 @@ public:
             ++out.collapses;
             out.error = std::max(out.error, static_cast<float>(error));
         }
+        if (!opt_.keep_positions && out.collapses > 0)
+            for (int round = 0; round < opt_.refit_iterations; ++round) refit();
         const auto& node_of = mesh_.vertex_node();
         out.positions = mesh_.positions();  // removed vertices as given, survivors where they went
         for (std::size_t i = 0; i < mesh_.vertex_count(); ++i)
@@ -260,6 +301,7 @@ private:
             ++live_triangles_;
             ++degree[a], ++degree[b], ++degree[c];
         }
+        if (opt_.refit_iterations > 0 && !opt_.keep_positions) keep_input(degree, t_count);
         node_tris_.resize(n);
         for (std::size_t i = 0; i < n; ++i) node_tris_[i].reserve(degree[i]);
         for (std::size_t t = 0; t < t_count; ++t)
@@ -516,6 +558,7 @@ private:
         node_[v].q += node_[u].q;
         node_[v].pos = p;
         node_[u].alive = 0;
+        if (!parent_.empty()) parent_[u] = v;
         heap_.remove(u);
 
         // the costs that changed: v's (its quadric grew) and its neighbours' collapses onto v;
@@ -550,6 +593,299 @@ private:
             }
         }
     }
+
+
+    // ---- the fit after the collapses ----
+
+    // The input's surface as it was (what the fit measures against): node positions, the
+    // triangles on nodes, per node the triangles that hold it; every node its own survivor.
+    void keep_input(const std::vector<std::uint32_t>& degree, std::size_t t_count) {
+        const std::size_t n = node_.size();
+        input_pos_.resize(3 * n);
+        for (std::size_t i = 0; i < n; ++i)
+            for (int k = 0; k < 3; ++k) input_pos_[3 * i + k] = static_cast<float>(node_[i].pos[k]);
+        input_first_.assign(n + 1, 0);
+        for (std::size_t i = 0; i < n; ++i) input_first_[i + 1] = input_first_[i] + degree[i];
+        input_tri_.resize(3 * t_count);
+        input_list_.resize(input_first_[n]);
+        std::vector<std::uint32_t> fill(input_first_.begin(), input_first_.end() - 1);
+        for (std::size_t t = 0; t < t_count; ++t) {
+            for (int k = 0; k < 3; ++k) input_tri_[3 * t + k] = tri_[6 * t + k];
+            if (tri_alive_[t])
+                for (int k = 0; k < 3; ++k) input_list_[fill[tri_[6 * t + k]]++] = static_cast<std::uint32_t>(t);
+        }
+        parent_.resize(n);
+        for (std::size_t i = 0; i < n; ++i) parent_[i] = static_cast<std::uint32_t>(i);
+    }
+
+    std::uint32_t survivor(std::uint32_t x) {
+        std::uint32_t r = x;
+        while (!node_[r].alive) r = parent_[r];
+        while (x != r) {  // path halving is enough; full compression keeps later look-ups O(1)
+            const std::uint32_t next = parent_[x];
+            parent_[x] = r;
+            x = next;
+        }
+        return r;
+    }
+
+    D3 input_at(std::uint32_t node) const {
+        return {input_pos_[3 * node], input_pos_[3 * node + 1], input_pos_[3 * node + 2]};
+    }
+
+    // The LOD triangle nearest p: the triangles around `start`, then those around the best
+    // one's corners while that brings it nearer (a walk over the surface, kWalk steps at most).
+    std::uint32_t nearest_on_lod(const D3& p, std::uint32_t start, double w[3], std::uint32_t hint) const {
+        double best = std::numeric_limits<double>::infinity();
+        std::uint32_t best_t = kNone;
+        auto consider = [&](std::uint32_t t) {
+            double b[3];
+            const double d = closest_on_triangle(p, node_[tri_[6 * t]].pos, node_[tri_[6 * t + 1]].pos,
+                                                 node_[tri_[6 * t + 2]].pos, b);
+            if (d < best) best = d, best_t = t, w[0] = b[0], w[1] = b[1], w[2] = b[2];
+        };
+        if (hint != kNone && tri_alive_[hint]) consider(hint);
+        else
+            for (std::uint32_t t : node_tris_[start]) consider(t);
+        for (int step = 0; step < kWalk && best_t != kNone; ++step) {
+            const std::uint32_t was = best_t;
+            const std::uint32_t c[3] = {tri_[6 * was], tri_[6 * was + 1], tri_[6 * was + 2]};
+            for (std::uint32_t x : c)
+                for (std::uint32_t t : node_tris_[x]) consider(t);
+            if (best_t == was) break;
+        }
+        return best_t;
+    }
+
+    // The point of the input's surface nearest p, walking from the input triangles of the
+    // starts (kNone: none).
+    D3 nearest_on_input(const D3& p, std::uint32_t start, std::uint32_t start2 = kNone,
+                        std::uint32_t start3 = kNone) const {
+        double best = std::numeric_limits<double>::infinity();
+        std::uint32_t best_t = kNone;
+        D3 q = p;
+        auto consider = [&](std::uint32_t t) {
+            double b[3];
+            const D3 a = input_at(input_tri_[3 * t]), bb = input_at(input_tri_[3 * t + 1]),
+                     c = input_at(input_tri_[3 * t + 2]);
+            const double d = closest_on_triangle(p, a, bb, c, b);
+            if (d < best) {
+                best = d, best_t = t;
+                for (int k = 0; k < 3; ++k) q[k] = b[0] * a[k] + b[1] * bb[k] + b[2] * c[k];
+            }
+        };
+        for (std::uint32_t x : {start, start2, start3})
+            if (x != kNone)
+                for (std::uint32_t i = input_first_[x]; i < input_first_[x + 1]; ++i) consider(input_list_[i]);
+        for (int step = 0; step < 2 * kWalk && best_t != kNone; ++step) {
+            const std::uint32_t was = best_t;
+            for (int k = 0; k < 3; ++k) {
+                const std::uint32_t x = input_tri_[3 * was + k];
+                for (std::uint32_t i = input_first_[x]; i < input_first_[x + 1]; ++i) consider(input_list_[i]);
+            }
+            if (best_t == was) break;
+        }
+        return q;
+    }
+
+    // One round: nearest points both ways, then the free survivors' moves by least squares
+    //   sum_s w_s |sum_k b_sk x_k - target_s|^2 + mu sum_v m_v |x_v - x0_v|^2
+    // (m_v the fit weight on v) by conjugate gradients, then any move that turns a triangle
+    // over (or nearly: the collapses' own test) undone.
+    void refit() {
+        const std::size_t n = node_.size();
+        auto& live = fit_live_;
+        live.clear();
+        for (std::size_t t = 0; t < tri_alive_.size(); ++t)
+            if (tri_alive_[t]) live.push_back(static_cast<std::uint32_t>(t));
+        if (live.empty()) return;
+        for (std::uint32_t x = 0; x < n; ++x)
+            if (node_[x].alive) live_tris(x);  // the walks read the lists as they are
+        if (opt_.refit_iterations > 1 && last_tri_.empty()) last_tri_.assign(n, kNone);
+        // slots: the input's nodes onto the LOD, then the LOD's vertices and triangle centres
+        // onto the input (a slot without a point keeps corner[0] = kNone)
+        const std::size_t slots = 2 * n + live.size();
+        auto& samples = fit_samples_;
+        samples.resize(slots);
+        auto& start = fit_start_;
+        start.resize(n);
+        for (std::uint32_t x = 0; x < n; ++x)
+            start[x] = input_first_[x] == input_first_[x + 1] ? kNone : survivor(x);  // in no triangle: none
+        const bool hints = !last_tri_.empty();
+        const auto ln = static_cast<std::int64_t>(n), lt = static_cast<std::int64_t>(live.size());
+#pragma omp parallel for schedule(dynamic, 4096)
+        for (std::int64_t i = 0; i < ln; ++i) {
+            const auto x = static_cast<std::uint32_t>(i);
+            Sample& smp = samples[x];
+            smp.corner[0] = kNone;
+            const std::uint32_t s = start[x];
+            if (s == kNone || node_tris_[s].empty()) continue;
+            double w[3];
+            const D3 p = input_at(x);
+            // from the last round's triangle (the surface moved little), else from the survivor
+            const std::uint32_t t = nearest_on_lod(p, s, w, hints ? last_tri_[x] : kNone);
+            if (t == kNone) continue;
+            if (hints) last_tri_[x] = t;
+            smp = {{tri_[6 * t], tri_[6 * t + 1], tri_[6 * t + 2]}, {float(w[0]), float(w[1]), float(w[2])}, to_float(p)};
+        }
+#pragma omp parallel for schedule(dynamic, 4096)
+        for (std::int64_t i = 0; i < ln; ++i) {
+            const auto v = static_cast<std::uint32_t>(i);
+            Sample& smp = samples[n + v];
+            smp.corner[0] = kNone;
+            if (!node_[v].alive || node_tris_[v].empty()) continue;
+            const std::uint32_t t = node_tris_[v].front();
+            smp = {{tri_[6 * t], tri_[6 * t + 1], tri_[6 * t + 2]}, {0, 0, 0}, to_float(nearest_on_input(node_[v].pos, v))};
+            smp.b[corner(t, v)] = 1.0f;
+        }
+#pragma omp parallel for schedule(dynamic, 4096)
+        for (std::int64_t i = 0; i < lt; ++i) {
+            const std::uint32_t t = live[static_cast<std::size_t>(i)];
+            D3 c{};
+            for (int k = 0; k < 3; ++k)
+                for (int j = 0; j < 3; ++j) c[j] += node_[tri_[6 * t + k]].pos[j] / 3.0;
+            samples[2 * n + static_cast<std::size_t>(i)] = {{tri_[6 * t], tri_[6 * t + 1], tri_[6 * t + 2]},
+                                                            {1 / 3.0f, 1 / 3.0f, 1 / 3.0f},
+                                                            to_float(nearest_on_input(c, tri_[6 * t], tri_[6 * t + 1], tri_[6 * t + 2]))};
+        }
+        std::size_t forward = 0, kept = 0;
+        for (std::size_t i = 0; i < slots; ++i) {
+            if (i == n) forward = kept;
+            if (samples[i].corner[0] != kNone) samples[kept++] = samples[i];
+        }
+        samples.resize(kept);
+        const std::size_t reverse = samples.size() - forward;
+        if (forward == 0) return;
+        const double w_reverse =
+            reverse ? static_cast<double>(opt_.refit_reverse_weight) * static_cast<double>(forward) / static_cast<double>(reverse) : 0.0;
+        auto weight = [&](std::size_t i) { return i < forward ? 1.0 : w_reverse; };
+
+        // unknowns: the moves d of the free live nodes (others 0)
+        auto& mass = fit_mass_;
+        mass.assign(n, 0.0);
+        for (std::size_t i = 0; i < samples.size(); ++i)
+            for (int k = 0; k < 3; ++k) mass[samples[i].corner[k]] += weight(i) * samples[i].b[k];
+        auto& moves = fit_moves_;
+        moves.assign(n, 0);
+        for (std::uint32_t v = 0; v < n; ++v) moves[v] = node_[v].alive && node_[v].free && mass[v] > 0;
+        const double mu = static_cast<double>(opt_.refit_regularization);
+        // A d for all three coordinates at once (they share A)
+        auto apply = [&](const BigVector<double>& d, BigVector<double>& out) {
+            std::fill(out.begin(), out.end(), 0.0);
+            for (std::size_t i = 0; i < samples.size(); ++i) {
+                const Sample& s = samples[i];
+                const std::uint32_t* c = s.corner.data();
+                D3 y{};
+                for (int k = 0; k < 3; ++k)
+                    for (int j = 0; j < 3; ++j) y[j] += s.b[k] * d[3 * c[k] + j];
+                const double w = weight(i);
+                for (int k = 0; k < 3; ++k)
+                    for (int j = 0; j < 3; ++j) out[3 * c[k] + j] += w * s.b[k] * y[j];
+            }
+            for (std::uint32_t v = 0; v < n; ++v)
+                for (int j = 0; j < 3; ++j) out[3 * v + j] = moves[v] ? out[3 * v + j] + mu * mass[v] * d[3 * v + j] : 0.0;
+        };
+        auto &r = fit_r_, &d = fit_d_, &p = fit_p_, &ap = fit_ap_;
+        r.assign(3 * n, 0.0), d.assign(3 * n, 0.0), ap.resize(3 * n);
+        for (std::size_t i = 0; i < samples.size(); ++i) {
+            const Sample& s = samples[i];
+            const std::uint32_t* c = s.corner.data();
+            D3 e = {s.target[0], s.target[1], s.target[2]};
+            for (int k = 0; k < 3; ++k)
+                for (int j = 0; j < 3; ++j) e[j] -= s.b[k] * node_[c[k]].pos[j];
+            const double w = weight(i);
+            for (int k = 0; k < 3; ++k)
+                for (int j = 0; j < 3; ++j) r[3 * c[k] + j] += w * s.b[k] * e[j];
+        }
+        for (std::uint32_t v = 0; v < n; ++v)
+            if (!moves[v]) r[3 * v] = r[3 * v + 1] = r[3 * v + 2] = 0.0;
+        p = r;
+        D3 rs{};
+        for (std::uint32_t v = 0; v < n; ++v)
+            for (int j = 0; j < 3; ++j) rs[j] += r[3 * v + j] * r[3 * v + j];
+        const double rs0 = rs[0] + rs[1] + rs[2];
+        for (int it = 0; it < kConjugateGradients; ++it) {
+            apply(p, ap);
+            D3 pap{}, alpha{}, rn{};
+            for (std::uint32_t v = 0; v < n; ++v)
+                for (int j = 0; j < 3; ++j) pap[j] += p[3 * v + j] * ap[3 * v + j];
+            for (int j = 0; j < 3; ++j) alpha[j] = pap[j] > 0 ? rs[j] / pap[j] : 0.0;
+            for (std::uint32_t v = 0; v < n; ++v)
+                for (int j = 0; j < 3; ++j) {
+                    d[3 * v + j] += alpha[j] * p[3 * v + j];
+                    r[3 * v + j] -= alpha[j] * ap[3 * v + j];
+                    rn[j] += r[3 * v + j] * r[3 * v + j];
+                }
+            if (rn[0] + rn[1] + rn[2] <= kResidual * rs0) break;
+            for (std::uint32_t v = 0; v < n; ++v)
+                for (int j = 0; j < 3; ++j) p[3 * v + j] = r[3 * v + j] + (rs[j] > 0 ? rn[j] / rs[j] : 0.0) * p[3 * v + j];
+            rs = rn;
+        }
+
+        // move, then undo the moves around any triangle that turned (or nearly) over or became a needle
+        auto& normal = fit_normal_;
+        normal.resize(live.size());
+        for (std::size_t i = 0; i < live.size(); ++i) normal[i] = tri_normal(live[i]);
+        for (std::uint32_t v = 0; v < n; ++v)
+            if (moves[v])
+                for (int j = 0; j < 3; ++j) node_[v].pos[j] += d[3 * v + j];
+        for (bool changed = true; changed;) {
+            changed = false;
+            for (std::size_t i = 0; i < live.size(); ++i) {
+                const std::uint32_t t = live[i];
+                const std::uint32_t* c = &tri_[6 * t];
+                if (!(moves[c[0]] || moves[c[1]] || moves[c[2]]) || !turned(normal[i], t)) continue;
+                for (int k = 0; k < 3; ++k)
+                    if (moves[c[k]]) {
+                        for (int j = 0; j < 3; ++j) node_[c[k]].pos[j] -= d[3 * c[k] + j];
+                        moves[c[k]] = 0, changed = true;
+                    }
+            }
+        }
+    }
+
+    D3 tri_normal(std::uint32_t t) const {
+        const D3 &a = node_[tri_[6 * t]].pos, &b = node_[tri_[6 * t + 1]].pos, &c = node_[tri_[6 * t + 2]].pos;
+        return cross(sub(b, a), sub(c, a));
+    }
+
+    // whether triangle t (normal `before` when the fit began) turned by 75 degrees or more, or
+    // became a needle (the collapses' tests in flips())
+    bool turned(const D3& before, std::uint32_t t) const {
+        if (dot(before, before) <= 0) return false;
+        const D3 after = tri_normal(t);
+        const double d = dot(before, after);
+        if (d <= 0 || d * d < kMinTurnCos2 * dot(before, before) * dot(after, after)) return true;
+        const D3 &a = node_[tri_[6 * t]].pos, &b = node_[tri_[6 * t + 1]].pos, &c = node_[tri_[6 * t + 2]].pos;
+        const D3 ab = sub(b, a), ac = sub(c, a), bc = sub(c, b);
+        const double longest = std::max({dot(ab, ab), dot(ac, ac), dot(bc, bc)});
+        return dot(after, after) < kMinSliver2 * longest * longest;
+    }
+
+    static constexpr int kWalk = 4;                  // steps of a nearest-point walk (input: twice)
+    static constexpr int kConjugateGradients = 10;  // iterations per fit round, at most
+    // ... or until the squared residual fell by this much (measured on MakeHuman and the victim:
+    // 1e-2..1e-6 gave the same errors to 0.3 %; 3-5 iterations)
+    static constexpr double kResidual = 1e-3;
+    std::vector<float> input_pos_;
+    std::vector<std::uint32_t> input_first_, input_list_, input_tri_;
+    BigVector<std::uint32_t> parent_;    // the node each removed one collapsed onto
+    BigVector<std::uint32_t> last_tri_;  // the LOD triangle nearest each input node, last round
+    struct Sample {
+        std::array<std::uint32_t, 3> corner;  // the LOD triangle's nodes
+        std::array<float, 3> b;               // barycentric weights of the point on it
+        std::array<float, 3> target;          // where that point should be
+    };
+    static std::array<float, 3> to_float(const D3& p) {
+        return {static_cast<float>(p[0]), static_cast<float>(p[1]), static_cast<float>(p[2])};
+    }
+    // the fit's buffers, kept from round to round (fresh pages are zeroed by the kernel: a
+    // second allocation per round cost ~0.1 s at 1M triangles)
+    BigVector<Sample> fit_samples_;
+    BigVector<std::uint32_t> fit_live_, fit_start_;
+    BigVector<double> fit_mass_, fit_r_, fit_d_, fit_p_, fit_ap_;
+    BigVector<std::uint8_t> fit_moves_;
+    BigVector<D3> fit_normal_;
 
     SimplifyOptions opt_;
     Mesh mesh_;
@@ -608,6 +944,14 @@ SimplifyResult simplify(const float* positions, std::size_t vertex_count, const 
     if (!(options.target_error >= 0.0f)) fail("target_error must be >= 0, got ", options.target_error);
     if (!(options.border_weight >= 0.0f) || !std::isfinite(options.border_weight) || options.border_weight > 1e6f)
         fail("border_weight must be in 0..1e6, got ", options.border_weight);
+    if (options.refit_iterations < 0 || options.refit_iterations > 100)
+        fail("refit_iterations must be in 0..100, got ", options.refit_iterations);
+    if (!(options.refit_reverse_weight >= 0.0f) || !std::isfinite(options.refit_reverse_weight) ||
+        options.refit_reverse_weight > 1e6f)
+        fail("refit_reverse_weight must be in 0..1e6, got ", options.refit_reverse_weight);
+    if (!(options.refit_regularization > 0.0f) || !std::isfinite(options.refit_regularization) ||
+        options.refit_regularization > 1e6f)
+        fail("refit_regularization must be in (0, 1e6], got ", options.refit_regularization);
     Simplifier s(positions, vertex_count, triangles, triangle_count, importance, options);
     return s.run();
 }

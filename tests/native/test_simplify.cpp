@@ -16,11 +16,12 @@ using namespace facekeep;
 namespace {
 
 SimplifyResult run(const test::TriMesh& m, std::size_t target, const float* importance = nullptr,
-                   float factor = 0.0f, bool keep = false) {
+                   float factor = 0.0f, bool keep = false, int refit = SimplifyOptions{}.refit_iterations) {
     SimplifyOptions o;
     o.target_triangles = target;
     o.importance_factor = factor;
     o.keep_positions = keep;
+    o.refit_iterations = refit;
     return simplify(m.positions.data(), m.vertex_count(), m.triangles.data(), m.triangle_count(), importance, o);
 }
 
@@ -257,5 +258,119 @@ TEST(Simplify, DegenerateInputIsDroppedOrRefused) {
     EXPECT_THROW(simplify(g.positions.data(), g.vertex_count(), g.triangles.data(), g.triangle_count(), nullptr, o),
                  std::invalid_argument);
     EXPECT_THROW(simplify(g.positions.data(), 0, g.triangles.data(), 0, nullptr, SimplifyOptions{}),
+                 std::invalid_argument);
+}
+
+namespace {
+
+// the distance from p to the nearest triangle of r (brute force)
+double distance_to(const SimplifyResult& r, const std::array<double, 3>& p) {
+    double best = 1e300;
+    for (std::size_t t = 0; t < r.triangles.size(); t += 3) {
+        const auto a = at(r, r.triangles[t]), b = at(r, r.triangles[t + 1]), c = at(r, r.triangles[t + 2]);
+        // sample the triangle finely: enough for a test, independent of the code under test
+        for (int i = 0; i <= 12; ++i)
+            for (int j = 0; i + j <= 12; ++j) {
+                const double u = i / 12.0, v = j / 12.0, w = 1 - u - v;
+                double d = 0;
+                for (int k = 0; k < 3; ++k) {
+                    const double q = u * a[k] + v * b[k] + w * c[k] - p[k];
+                    d += q * q;
+                }
+                best = std::min(best, d);
+            }
+    }
+    return std::sqrt(best);
+}
+
+}  // namespace
+
+// The fit after the collapses: on a sphere taken to 10 %, the collapses leave chords inside
+// the input; the fit moves the LOD's vertices so its surface passes nearer the input's
+// vertices (mean distance at most 0.8x) while its own vertices stay near the sphere (the
+// LOD-to-input side: both distances together are smaller), and it stays closed and facing out.
+TEST(Simplify, RefitBringsTheSurfaceNearer) {
+    auto s = noisy_sphere(32, 0.0f, 1);
+    const std::size_t target = s.triangle_count() / 10;
+    auto plain = run(s, target, nullptr, 0.0f, false, 0);
+    auto fitted = run(s, target);
+    EXPECT_EQ(fitted.triangles, plain.triangles);  // the fit moves vertices only
+    double before = 0, after = 0, worst = 0;
+    for (std::size_t v = 0; v < s.vertex_count(); ++v) {
+        const std::array<double, 3> p{s.positions[3 * v], s.positions[3 * v + 1], s.positions[3 * v + 2]};
+        const double d = distance_to(plain, p);
+        before += d, worst = std::max(worst, d);
+        after += distance_to(fitted, p);
+    }
+    EXPECT_LT(after, 0.8 * before) << before / double(s.vertex_count()) << " -> " << after / double(s.vertex_count());
+    // both ways together nearer: input-to-LOD plus LOD-surface-to-sphere (points spread over
+    // every LOD triangle) means; and no vertex thrown off (within twice the collapses' worst
+    // distance of the sphere)
+    auto off_sphere = [&](const SimplifyResult& r, double* most) {
+        double sum = 0;
+        std::size_t count = 0;
+        for (std::size_t t = 0; t < r.triangles.size(); t += 3) {
+            const auto a = at(r, r.triangles[t]), b = at(r, r.triangles[t + 1]), c = at(r, r.triangles[t + 2]);
+            for (int i = 0; i <= 6; ++i)
+                for (int j = 0; i + j <= 6; ++j) {
+                    const double u = i / 6.0, v = j / 6.0, w = 1 - u - v;
+                    double r2 = 0;
+                    for (int k = 0; k < 3; ++k) r2 += std::pow(u * a[k] + v * b[k] + w * c[k], 2);
+                    const double d = std::fabs(std::sqrt(r2) - 1.0);
+                    sum += d, ++count;
+                    if (i == 6 || j == 6 || i + j == 0) *most = std::max(*most, d);  // the corners
+                }
+        }
+        return sum / double(count);
+    };
+    double most_plain = 0, most_fitted = 0;
+    const double n = double(s.vertex_count());
+    EXPECT_LT(after / n + off_sphere(fitted, &most_fitted), before / n + off_sphere(plain, &most_plain));
+    EXPECT_LE(most_fitted, 2 * worst);
+    for (auto& [e, count] : edge_counts(fitted)) EXPECT_EQ(count, 2);
+    for (std::size_t t = 0; t < fitted.triangles.size(); t += 3) {
+        auto a = at(fitted, fitted.triangles[t]), b = at(fitted, fitted.triangles[t + 1]),
+             c = at(fitted, fitted.triangles[t + 2]);
+        std::array<double, 3> u{b[0] - a[0], b[1] - a[1], b[2] - a[2]}, w{c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+        std::array<double, 3> n{u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]};
+        EXPECT_GT(n[0] * (a[0] + b[0] + c[0]) + n[1] * (a[1] + b[1] + c[1]) + n[2] * (a[2] + b[2] + c[2]), 0.0);
+    }
+}
+
+// Open borders stay where they were through the fit: a bumpy grid's outline vertices keep
+// their input positions exactly, while inner ones move.
+TEST(Simplify, RefitKeepsOpenBordersInPlace) {
+    auto g = test::grid(12, 12, 0, 1, 0, 1, 0);
+    for (std::size_t v = 0; v < g.vertex_count(); ++v) {
+        const float x = g.positions[3 * v], y = g.positions[3 * v + 1];
+        g.positions[3 * v + 2] = 0.1f * std::sin(6.0f * x) * std::cos(5.0f * y);
+    }
+    auto fitted = run(g, 40);
+    auto plain = run(g, 40, nullptr, 0.0f, false, 0);
+    std::size_t inner_moved = 0;
+    for (std::uint32_t v : std::set<std::uint32_t>(fitted.triangles.begin(), fitted.triangles.end())) {
+        const float x = g.positions[3 * v], y = g.positions[3 * v + 1];
+        const bool outline = x == 0.0f || x == 1.0f || y == 0.0f || y == 1.0f;
+        if (outline)
+            for (int k = 0; k < 3; ++k) EXPECT_EQ(fitted.positions[3 * v + k], g.positions[3 * v + k]) << "vertex " << v;
+        else
+            inner_moved += at(fitted, v) != at(plain, v);
+    }
+    EXPECT_GT(inner_moved, 0u);
+}
+
+TEST(Simplify, RefitOptionsAreChecked) {
+    auto s = noisy_sphere(8, 0.0f, 1);
+    SimplifyOptions o;
+    o.refit_iterations = -1;
+    EXPECT_THROW(simplify(s.positions.data(), s.vertex_count(), s.triangles.data(), s.triangle_count(), nullptr, o),
+                 std::invalid_argument);
+    o = SimplifyOptions{};
+    o.refit_regularization = 0.0f;
+    EXPECT_THROW(simplify(s.positions.data(), s.vertex_count(), s.triangles.data(), s.triangle_count(), nullptr, o),
+                 std::invalid_argument);
+    o = SimplifyOptions{};
+    o.refit_reverse_weight = std::nanf("");
+    EXPECT_THROW(simplify(s.positions.data(), s.vertex_count(), s.triangles.data(), s.triangle_count(), nullptr, o),
                  std::invalid_argument);
 }

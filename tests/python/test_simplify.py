@@ -46,6 +46,22 @@ def test_keep_positions_is_exact(fk):
     assert len(r.triangles) <= 100
 
 
+def test_refit_moves_only_the_kept_vertices_nearer(fk):
+    pos, tris = sphere(fk, seg=32, noise=0.0)
+    raw = fk.simplify(pos, tris, target_ratio=0.1, refit_iterations=0)
+    fit = fk.simplify(pos, tris, target_ratio=0.1)
+    assert np.array_equal(raw.triangles, fit.triangles)
+    kept = np.unique(fit.triangles)
+    # chords lie inside the unit sphere; the fit pushes the vertices out so the triangles
+    # straddle it (mean radius of the triangle centres nearer 1)
+    centre = lambda r: np.linalg.norm(r.positions[r.triangles].mean(axis=1), axis=1)  # noqa: E731
+    assert abs(1 - centre(fit).mean()) < 0.7 * abs(1 - centre(raw).mean())
+    # and no vertex is thrown off: within twice the deepest chord centre's depth of the sphere
+    assert np.abs(np.linalg.norm(fit.positions[kept], axis=1) - 1).max() <= 2 * (1 - centre(raw)).max()
+    gone = np.setdiff1d(np.arange(len(pos)), kept)
+    assert np.array_equal(fit.positions[gone], pos[gone])
+
+
 def test_plain_is_independent_of_a_zero_importance(fk):
     pos, tris = sphere(fk)
     a = fk.simplify(pos, tris, target_ratio=0.2)
@@ -70,6 +86,9 @@ def test_importance_spends_the_budget_where_it_is(fk):
     (dict(target_error=float("nan")), "target_error"),
     (dict(border_weight=float("inf")), "border_weight"),
     (dict(importance=np.full(4, 2.0, np.float32)), "importance"),
+    (dict(refit_iterations=-1), "refit_iterations"),
+    (dict(refit_regularization=0.0), "refit_regularization"),
+    (dict(refit_reverse_weight=float("nan")), "refit_reverse_weight"),
     (dict(importance=np.zeros(3, np.float32)), "importance"),
 ])
 def test_bad_arguments_are_named(fk, kwargs, message):

@@ -35,7 +35,7 @@ FACE_LEVEL = 0.2
 HEAD_LEVEL = 0.1
 HEAD_RADIUS = 1.5
 # the simplifier's cost factor: cost x (1 + IMPORTANCE_FACTOR x importance)
-IMPORTANCE_FACTOR = 50.0
+IMPORTANCE_FACTOR = 300.0
 # the evaluation's eyes-nose-mouth region: within this many eye distances of those landmarks
 # (fixed, independent of CORE_RADIUS, so a change of the curve cannot move the yardstick)
 FEATURE_RADIUS = 0.25

@@ -19,7 +19,8 @@
 // Cost of a collapse: (Q_u + Q_v)(p) x (1 + importance_factor x max(w_u, w_v)), Q the plane
 // quadrics of Garland & Heckbert 1997 (plus border planes), p the survivor's position.
 // Importance multiplies the cost, so it decides where the budget goes without changing what
-// error means: a flat region still simplifies at any importance.
+// error means: a flat region still simplifies at any importance. After the collapses, a fit
+// moves the free survivors nearer the input's surface (SimplifyOptions::refit_iterations).
 #pragma once
 
 #include <cstddef>
@@ -48,6 +49,18 @@ struct SimplifyOptions {
     // (off open borders, not locked) puts the survivor where its quadric is least, as
     // Garland & Heckbert and Blender's Decimate do (lower error; attributes still the survivor's).
     bool keep_positions = false;
+    // Rounds of fitting after the collapses (0: none; ignored with keep_positions): the free
+    // survivors (off open borders, not locked) move so that the LOD's surface passes nearer
+    // the input's and the input's nearer the LOD's (least squares on the nearest points both
+    // ways, the fit step of Hoppe et al. 1993's mesh optimization); a move that would flip or
+    // nearly flip a triangle is undone. Measured at ratio 0.1 against Blender's plain Decimate
+    // (the README's "LODs"): mean distance of the input's vertices to the LOD 0.6-0.8x what
+    // the collapses alone leave.
+    int refit_iterations = 2;
+    // The LOD-to-input samples' share of the fit against the input-to-LOD ones (0: one-sided).
+    float refit_reverse_weight = 0.5f;
+    // Pull of every moved vertex back to where the collapses left it, per unit of fit weight.
+    float refit_regularization = 0.05f;
 };
 
 struct SimplifyResult {
