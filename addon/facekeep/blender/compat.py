@@ -54,3 +54,16 @@ def importer(kind):
         if op is not None:
             return op
     return None
+
+
+def corner_normals(mesh):
+    """(loops, 3) float32: the normal every face corner is shaded with (custom split normals
+    included): `corner_normals` from 4.1, `calc_normals_split` + `loops[].normal` before."""
+    import numpy as np
+    out = np.empty(len(mesh.loops) * 3, np.float32)
+    if hasattr(mesh, "corner_normals"):
+        mesh.corner_normals.foreach_get("vector", out)
+    else:
+        mesh.calc_normals_split()
+        mesh.loops.foreach_get("normal", out)
+    return out.reshape(-1, 3)

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..core import lod as core_lod
 from ..core.errors import FaceKeepError
-from . import write
+from . import compat, write
 
 SUFFIX = "_LOD"
 # attribute data types -> (foreach field, values per element)
@@ -155,7 +155,18 @@ def build_lod_mesh(obj, w, triangles, positions, name, source):
     for attr in ("use_auto_smooth", "auto_smooth_angle"):  # before 4.1
         if hasattr(src, attr):
             setattr(me, attr, getattr(src, attr))
+    # custom normals that are what shades a model smooth (imported ones on faces flagged flat:
+    # the UFO:AI heads, Sydney): every corner keeps its original corner's, as plain Decimate
+    # keeps them; without them such a LOD renders faceted (UFO:AI male head at 0.5: 1 - SSIM
+    # 2.5x plain's, 0.8x with them). Faces flagged smooth shade from the LOD's own geometry:
+    # measured, MakeHuman's custom normals on its 0.1 LOD gave 1 - SSIM 0.79x plain's, its own 0.45x.
+    smooth = np.empty(len(src.polygons), bool)
+    src.polygons.foreach_get("use_smooth", smooth)
+    keep = src.has_custom_normals and not smooth.all()
+    normals = compat.corner_normals(src)[src_loops] if keep else None
     me.validate(clean_customdata=False)
+    if normals is not None and len(me.loops) == len(normals):
+        me.normals_split_custom_set(normals.tolist())
     me.update()
     return me, kept
 

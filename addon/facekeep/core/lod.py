@@ -13,27 +13,31 @@ The curve (documented in the README, "LODs"):
 
 Where the numbers come from: the eye distance is the scale every face brings with it
 (landmarks from BlazeFace, projected on the surface, the median over the agreeing views).
-CORE_RADIUS, FACE_LEVEL and IMPORTANCE_FACTOR were swept on MakeHuman alone at ratio 0.1
-(CORE_RADIUS 0.25/0.35, FACE_LEVEL 0.2/0.5, factor 30/50/70/100/300), then HEAD_LEVEL
-(0/0.05/0.1/0.2) and HEAD_RADIUS (1.5/2.5) on MakeHuman too; face-box, eyes-nose-mouth and
-body mean error against Blender's plain Decimate at the same triangle count. Reported on the
-victim and the UFO:AI female head, which were not looked at while choosing:
-    MakeHuman (swept)   face 0.63  eyes-nose-mouth 0.52  face max 0.86  body 1.31
-    victim (held out)   face 0.59  eyes-nose-mouth 0.43  face max 1.16  body 1.19
-    UFO:AI female head  face 0.59  eyes-nose-mouth 0.63  face max 0.88  body 1.46
-(the head level moved MakeHuman's face max from 1.13 to 0.86 and nothing on the other two,
-whose face group already covers the head). A larger factor buys the features more
-(MakeHuman at 300: eyes-nose-mouth 0.37) for much more body error (1.63); the MakeHuman eyes
-alone (two high-poly eyeballs) are 7 % of its triangles. Without landmarks (cascades only)
-the importance is the face group alone.
+CORE_RADIUS 0.25 and FACE_LEVEL 0.2 were swept on MakeHuman alone at ratio 0.1 (CORE_RADIUS
+0.25/0.35, FACE_LEVEL 0.2/0.5) before the simplifier had its fit. With the fit (the
+simplifier's refit_iterations) the factor was swept again on MakeHuman alone: 100/200/300/500
+gave body 1.04/1.13/1.19/1.31 and eyes-nose-mouth 0.32/0.30/0.29/0.26 x plain Decimate;
+IMPORTANCE_FACTOR 300 is the largest whose body stays within 1.2x. HEAD_RADIUS 2.5 eye
+distances reaches the crown and most of the back of the head (eyes to crown is about 1.9
+interpupillary distances, eyes to the back of the head about 2.9; 1.5 left the head's outline
+to collapse), HEAD_LEVEL 0.3 then chosen over 0.1 for the face close-up (1 - SSIM): MakeHuman
+0.57 -> 0.45x plain's, body 1.19 -> 1.29x; the victim's numbers were looked at in this last
+step too (0.1 -> 0.3: 1 - SSIM 1.30 -> 0.93x). At ratio 0.1 against Blender's plain Decimate
+at the same triangle count (the evaluate command):
+    MakeHuman           face 0.35  eyes-nose-mouth 0.31  face max 0.40  body 1.29
+    victim              face 0.32  eyes-nose-mouth 0.33  face max 0.32  body 0.99
+    UFO:AI female head  face 0.59  eyes-nose-mouth 0.61  face max 0.71  body 1.68  (held out)
+The MakeHuman eyes alone (two high-poly eyeballs) are 7 % of its triangles, its
+eyes-nose-mouth region 10 % of its vertices. Without landmarks (cascades only) the importance
+is the face group alone.
 """
 import numpy as np
 
 CORE_LANDMARKS = ("right_eye", "left_eye", "nose_tip", "mouth")
 CORE_RADIUS = 0.25
 FACE_LEVEL = 0.2
-HEAD_LEVEL = 0.1
-HEAD_RADIUS = 1.5
+HEAD_LEVEL = 0.3
+HEAD_RADIUS = 2.5
 # the simplifier's cost factor: cost x (1 + IMPORTANCE_FACTOR x importance)
 IMPORTANCE_FACTOR = 300.0
 # the evaluation's eyes-nose-mouth region: within this many eye distances of those landmarks
