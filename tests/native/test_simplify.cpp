@@ -263,23 +263,31 @@ TEST(Simplify, DegenerateInputIsDroppedOrRefused) {
 
 namespace {
 
-// the distance from p to the nearest triangle of r (brute force)
-double distance_to(const SimplifyResult& r, const std::array<double, 3>& p) {
-    double best = 1e300;
+// f(point, corner) for points spread over every triangle of r (a barycentric grid of `steps`
+// intervals; corner: whether the point is one of the triangle's corners)
+template <class F>
+void for_each_point(const SimplifyResult& r, int steps, F f) {
     for (std::size_t t = 0; t < r.triangles.size(); t += 3) {
         const auto a = at(r, r.triangles[t]), b = at(r, r.triangles[t + 1]), c = at(r, r.triangles[t + 2]);
-        // sample the triangle finely: enough for a test, independent of the code under test
-        for (int i = 0; i <= 12; ++i)
-            for (int j = 0; i + j <= 12; ++j) {
-                const double u = i / 12.0, v = j / 12.0, w = 1 - u - v;
-                double d = 0;
-                for (int k = 0; k < 3; ++k) {
-                    const double q = u * a[k] + v * b[k] + w * c[k] - p[k];
-                    d += q * q;
-                }
-                best = std::min(best, d);
+        for (int i = 0; i <= steps; ++i)
+            for (int j = 0; i + j <= steps; ++j) {
+                const double u = double(i) / steps, v = double(j) / steps, w = 1 - u - v;
+                std::array<double, 3> q;
+                for (int k = 0; k < 3; ++k) q[k] = u * a[k] + v * b[k] + w * c[k];
+                f(q, i == steps || j == steps || i + j == 0);
             }
     }
+}
+
+// the distance from p to the nearest triangle of r (brute force over finely spread points:
+// enough for a test, independent of the code under test)
+double distance_to(const SimplifyResult& r, const std::array<double, 3>& p) {
+    double best = 1e300;
+    for_each_point(r, 12, [&](const std::array<double, 3>& q, bool) {
+        double d = 0;
+        for (int k = 0; k < 3; ++k) d += (q[k] - p[k]) * (q[k] - p[k]);
+        best = std::min(best, d);
+    });
     return std::sqrt(best);
 }
 
@@ -309,18 +317,11 @@ TEST(Simplify, RefitBringsTheSurfaceNearer) {
     auto off_sphere = [&](const SimplifyResult& r, double* most) {
         double sum = 0;
         std::size_t count = 0;
-        for (std::size_t t = 0; t < r.triangles.size(); t += 3) {
-            const auto a = at(r, r.triangles[t]), b = at(r, r.triangles[t + 1]), c = at(r, r.triangles[t + 2]);
-            for (int i = 0; i <= 6; ++i)
-                for (int j = 0; i + j <= 6; ++j) {
-                    const double u = i / 6.0, v = j / 6.0, w = 1 - u - v;
-                    double r2 = 0;
-                    for (int k = 0; k < 3; ++k) r2 += std::pow(u * a[k] + v * b[k] + w * c[k], 2);
-                    const double d = std::fabs(std::sqrt(r2) - 1.0);
-                    sum += d, ++count;
-                    if (i == 6 || j == 6 || i + j == 0) *most = std::max(*most, d);  // the corners
-                }
-        }
+        for_each_point(r, 6, [&](const std::array<double, 3>& q, bool corner) {
+            const double d = std::fabs(std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]) - 1.0);
+            sum += d, ++count;
+            if (corner) *most = std::max(*most, d);
+        });
         return sum / double(count);
     };
     double most_plain = 0, most_fitted = 0;
