@@ -19,7 +19,7 @@ def test_curve_levels():
     assert w[0] == pytest.approx(1.0)
     assert w[1] == pytest.approx(lod.FACE_LEVEL, abs=1e-6) or w[1] >= lod.FACE_LEVEL
     assert w[1] < 1.0
-    assert 0 < w[2] <= lod.HEAD_LEVEL  # the head around the face, a little
+    assert 0 < w[2] <= lod.HEAD_LEVEL + 1e-6  # the head around the face, at most the head level (float32)
     assert w[3] == 0.0
     # the eyes' core never reaches beyond the face group
     assert lod.importance(pts, np.zeros(4, np.float32), MARKS).max() == 0.0
