@@ -259,8 +259,10 @@ public:
             ++out.collapses;
             out.error = std::max(out.error, static_cast<float>(error));
         }
-        if (!opt_.keep_positions && out.collapses > 0)
+        if (!opt_.keep_positions && out.collapses > 0 && opt_.refit_iterations > 0) {
+            prepare_fit();
             for (int round = 0; round < opt_.refit_iterations; ++round) refit();
+        }
         const auto& node_of = mesh_.vertex_node();
         out.positions = mesh_.positions();  // removed vertices as given, survivors where they went
         for (std::size_t i = 0; i < mesh_.vertex_count(); ++i)
@@ -621,7 +623,7 @@ private:
     std::uint32_t survivor(std::uint32_t x) {
         std::uint32_t r = x;
         while (!node_[r].alive) r = parent_[r];
-        while (x != r) {  // path halving is enough; full compression keeps later look-ups O(1)
+        while (x != r) {  // full path compression: later look-ups are O(1)
             const std::uint32_t next = parent_[x];
             parent_[x] = r;
             x = next;
@@ -633,109 +635,152 @@ private:
         return {input_pos_[3 * node], input_pos_[3 * node + 1], input_pos_[3 * node + 2]};
     }
 
-    // The LOD triangle nearest p: the triangles around `start`, then those around the best
-    // one's corners while that brings it nearer (a walk over the surface, kWalk steps at most).
-    std::uint32_t nearest_on_lod(const D3& p, std::uint32_t start, double w[3], std::uint32_t hint) const {
+    // The two surfaces a nearest-point walk runs on: the LOD (nodes where the collapses left
+    // them, triangles as they are now) and the input (as it was before the collapses).
+    struct LodSurface {
+        const Simplifier& s;
+        std::uint32_t node(std::uint32_t t, int k) const { return s.tri_[6 * t + k]; }
+        D3 at(std::uint32_t x) const { return s.node_[x].pos; }
+        template <class F>
+        void around(std::uint32_t x, F&& f) const {
+            for (std::uint32_t t : s.node_tris_[x]) f(t);
+        }
+    };
+    struct InputSurface {
+        const Simplifier& s;
+        std::uint32_t node(std::uint32_t t, int k) const { return s.input_tri_[3 * t + k]; }
+        D3 at(std::uint32_t x) const { return s.input_at(x); }
+        template <class F>
+        void around(std::uint32_t x, F&& f) const {
+            for (std::uint32_t i = s.input_first_[x]; i < s.input_first_[x + 1]; ++i) f(s.input_list_[i]);
+        }
+    };
+
+    // The triangle of `surface` nearest p (kNone if the seeds gave none) and the barycentric
+    // weights w of the point on it: the triangles `seed` offers (seed(consider, expand):
+    // consider one triangle, or expand a node, all its triangles), then those around the best
+    // one's corners while that brings it nearer (a walk over the surface, `steps` at most). A
+    // node is expanded once: the best triangle's new corners are mostly one or two.
+    template <class Surface, class Seed>
+    static std::uint32_t nearest(const Surface& surface, const D3& p, int steps, Seed&& seed, double w[3]) {
         double best = std::numeric_limits<double>::infinity();
         std::uint32_t best_t = kNone;
         auto consider = [&](std::uint32_t t) {
             double b[3];
-            const double d = closest_on_triangle(p, node_[tri_[6 * t]].pos, node_[tri_[6 * t + 1]].pos,
-                                                 node_[tri_[6 * t + 2]].pos, b);
+            const double d = closest_on_triangle(p, surface.at(surface.node(t, 0)), surface.at(surface.node(t, 1)),
+                                                 surface.at(surface.node(t, 2)), b);
             if (d < best) best = d, best_t = t, w[0] = b[0], w[1] = b[1], w[2] = b[2];
         };
-        if (hint != kNone && tri_alive_[hint]) consider(hint);
-        else
-            for (std::uint32_t t : node_tris_[start]) consider(t);
-        for (int step = 0; step < kWalk && best_t != kNone; ++step) {
+        std::array<std::uint32_t, 3 * (2 * kWalk + 2)> done;
+        std::size_t n_done = 0;
+        auto expand = [&](std::uint32_t x) {
+            for (std::size_t i = 0; i < n_done; ++i)
+                if (done[i] == x) return;
+            if (n_done < done.size()) done[n_done++] = x;
+            surface.around(x, consider);
+        };
+        seed(consider, expand);
+        for (int step = 0; step < steps && best_t != kNone; ++step) {
             const std::uint32_t was = best_t;
-            const std::uint32_t c[3] = {tri_[6 * was], tri_[6 * was + 1], tri_[6 * was + 2]};
-            for (std::uint32_t x : c)
-                for (std::uint32_t t : node_tris_[x]) consider(t);
+            for (int k = 0; k < 3; ++k) expand(surface.node(was, k));
             if (best_t == was) break;
         }
         return best_t;
     }
 
     // The point of the input's surface nearest p, walking from the input triangles of the
-    // starts (kNone: none).
-    D3 nearest_on_input(const D3& p, std::uint32_t start, std::uint32_t start2 = kNone,
-                        std::uint32_t start3 = kNone) const {
-        double best = std::numeric_limits<double>::infinity();
-        std::uint32_t best_t = kNone;
-        D3 q = p;
-        auto consider = [&](std::uint32_t t) {
-            double b[3];
-            const D3 a = input_at(input_tri_[3 * t]), bb = input_at(input_tri_[3 * t + 1]),
-                     c = input_at(input_tri_[3 * t + 2]);
-            const double d = closest_on_triangle(p, a, bb, c, b);
-            if (d < best) {
-                best = d, best_t = t;
-                for (int k = 0; k < 3; ++k) q[k] = b[0] * a[k] + b[1] * bb[k] + b[2] * c[k];
-            }
-        };
-        for (std::uint32_t x : {start, start2, start3})
-            if (x != kNone)
-                for (std::uint32_t i = input_first_[x]; i < input_first_[x + 1]; ++i) consider(input_list_[i]);
-        for (int step = 0; step < 2 * kWalk && best_t != kNone; ++step) {
-            const std::uint32_t was = best_t;
-            for (int k = 0; k < 3; ++k) {
-                const std::uint32_t x = input_tri_[3 * was + k];
-                for (std::uint32_t i = input_first_[x]; i < input_first_[x + 1]; ++i) consider(input_list_[i]);
-            }
-            if (best_t == was) break;
+    // given nodes (kNone: none).
+    D3 nearest_on_input(const D3& p, std::uint32_t a, std::uint32_t b = kNone, std::uint32_t c = kNone) const {
+        const InputSurface in{*this};
+        double w[3];
+        const std::uint32_t t = nearest(in, p, 2 * kWalk, [&](auto&&, auto&& expand) {
+            for (std::uint32_t x : {a, b, c})
+                if (x != kNone) expand(x);
+        }, w);
+        if (t == kNone) return p;
+        D3 q{};
+        for (int k = 0; k < 3; ++k) {
+            const D3 corner = in.at(in.node(t, k));
+            for (int j = 0; j < 3; ++j) q[j] += w[k] * corner[j];
         }
         return q;
+    }
+
+    // What stays the same from round to round (the fit moves vertices, never triangles): the
+    // live triangles, each node's list of them, every input node's survivor, and the unknowns
+    // (the free survivors that are in a triangle) with their index per triangle corner.
+    void prepare_fit() {
+        const std::size_t n = node_.size(), t_count = tri_alive_.size();
+        auto& live = fit_live_;
+        live.clear();
+        for (std::size_t t = 0; t < t_count; ++t)
+            if (tri_alive_[t]) live.push_back(static_cast<std::uint32_t>(t));
+        fit_slot_.assign(t_count, kNone);
+        for (std::size_t i = 0; i < live.size(); ++i) fit_slot_[live[i]] = static_cast<std::uint32_t>(i);
+        fit_lod_nodes_.clear();
+        fit_unknown_.assign(n, kNone);
+        fit_nodes_.clear();
+        for (std::uint32_t x = 0; x < n; ++x) {
+            if (!node_[x].alive || live_tris(x).empty()) continue;  // the walks read the lists as they are
+            fit_lod_nodes_.push_back(x);
+            if (!node_[x].free) continue;
+            fit_unknown_[x] = static_cast<std::uint32_t>(fit_nodes_.size());
+            fit_nodes_.push_back(x);
+        }
+        fit_corner_.resize(3 * live.size());
+        for (std::size_t i = 0; i < live.size(); ++i)
+            for (int k = 0; k < 3; ++k) fit_corner_[3 * i + k] = fit_unknown_[tri_[6 * live[i] + k]];
+        fit_start_.resize(n);
+        for (std::uint32_t x = 0; x < n; ++x)
+            fit_start_[x] = input_first_[x] == input_first_[x + 1] ? kNone : survivor(x);  // in no triangle: none
+        last_tri_.assign(n, kNone);
     }
 
     // One round: nearest points both ways, then the free survivors' moves by least squares
     //   sum_s w_s |sum_k b_sk x_k - target_s|^2 + mu sum_v m_v |x_v - x0_v|^2
     // (m_v the fit weight on v) by conjugate gradients, then any move that turns a triangle
-    // over (or nearly: the collapses' own test) undone.
+    // over (or nearly: the collapses' own test) undone. The samples' terms are summed per LOD
+    // triangle first (a 3x3 block each), so the solver's iterations run over the LOD's
+    // triangles and unknowns, not over the samples and the input's nodes.
     void refit() {
         const std::size_t n = node_.size();
-        auto& live = fit_live_;
-        live.clear();
-        for (std::size_t t = 0; t < tri_alive_.size(); ++t)
-            if (tri_alive_[t]) live.push_back(static_cast<std::uint32_t>(t));
-        if (live.empty()) return;
-        for (std::uint32_t x = 0; x < n; ++x)
-            if (node_[x].alive) live_tris(x);  // the walks read the lists as they are
-        if (opt_.refit_iterations > 1 && last_tri_.empty()) last_tri_.assign(n, kNone);
+        const auto& live = fit_live_;
+        const std::size_t m = fit_nodes_.size();
+        if (live.empty() || m == 0) return;
         // slots: the input's nodes onto the LOD, then the LOD's vertices and triangle centres
-        // onto the input (a slot without a point keeps corner[0] = kNone)
-        const std::size_t slots = 2 * n + live.size();
+        // onto the input (a slot without a point keeps tri = kNone)
+        const std::size_t lod_n = fit_lod_nodes_.size();
+        const std::size_t slots = n + lod_n + live.size();
         auto& samples = fit_samples_;
         samples.resize(slots);
-        auto& start = fit_start_;
-        start.resize(n);
-        for (std::uint32_t x = 0; x < n; ++x)
-            start[x] = input_first_[x] == input_first_[x + 1] ? kNone : survivor(x);  // in no triangle: none
-        const bool hints = !last_tri_.empty();
-        const auto ln = static_cast<std::int64_t>(n), lt = static_cast<std::int64_t>(live.size());
+        const LodSurface lod{*this};
+        const auto ln = static_cast<std::int64_t>(n), lv = static_cast<std::int64_t>(lod_n),
+                   lt = static_cast<std::int64_t>(live.size());
 #pragma omp parallel for schedule(dynamic, 4096)
         for (std::int64_t i = 0; i < ln; ++i) {
             const auto x = static_cast<std::uint32_t>(i);
             Sample& smp = samples[x];
-            smp.corner[0] = kNone;
-            const std::uint32_t s = start[x];
+            smp.tri = kNone;
+            const std::uint32_t s = fit_start_[x];
             if (s == kNone || node_tris_[s].empty()) continue;
             double w[3];
             const D3 p = input_at(x);
             // from the last round's triangle (the surface moved little), else from the survivor
-            const std::uint32_t t = nearest_on_lod(p, s, w, hints ? last_tri_[x] : kNone);
+            const std::uint32_t hint = last_tri_[x];
+            const std::uint32_t t = nearest(lod, p, kWalk, [&](auto&& consider, auto&& expand) {
+                if (hint != kNone) consider(hint);
+                else expand(s);
+            }, w);
             if (t == kNone) continue;
-            if (hints) last_tri_[x] = t;
-            smp = {{tri_[6 * t], tri_[6 * t + 1], tri_[6 * t + 2]}, {float(w[0]), float(w[1]), float(w[2])}, to_float(p)};
+            last_tri_[x] = t;
+            smp = {fit_slot_[t], {float(w[0]), float(w[1]), float(w[2])}, to_float(p)};
         }
 #pragma omp parallel for schedule(dynamic, 4096)
-        for (std::int64_t i = 0; i < ln; ++i) {
-            const auto v = static_cast<std::uint32_t>(i);
-            Sample& smp = samples[n + v];
-            smp.corner[0] = kNone;
-            if (!node_[v].alive || node_tris_[v].empty()) continue;
+        for (std::int64_t i = 0; i < lv; ++i) {
+            const std::uint32_t v = fit_lod_nodes_[static_cast<std::size_t>(i)];
             const std::uint32_t t = node_tris_[v].front();
-            smp = {{tri_[6 * t], tri_[6 * t + 1], tri_[6 * t + 2]}, {0, 0, 0}, to_float(nearest_on_input(node_[v].pos, v))};
+            Sample& smp = samples[n + static_cast<std::size_t>(i)];
+            smp = {fit_slot_[t], {0, 0, 0}, to_float(nearest_on_input(node_[v].pos, v))};
             smp.b[corner(t, v)] = 1.0f;
         }
 #pragma omp parallel for schedule(dynamic, 4096)
@@ -744,81 +789,94 @@ private:
             D3 c{};
             for (int k = 0; k < 3; ++k)
                 for (int j = 0; j < 3; ++j) c[j] += node_[tri_[6 * t + k]].pos[j] / 3.0;
-            samples[2 * n + static_cast<std::size_t>(i)] = {{tri_[6 * t], tri_[6 * t + 1], tri_[6 * t + 2]},
-                                                            {1 / 3.0f, 1 / 3.0f, 1 / 3.0f},
-                                                            to_float(nearest_on_input(c, tri_[6 * t], tri_[6 * t + 1], tri_[6 * t + 2]))};
+            samples[n + lod_n + static_cast<std::size_t>(i)] = {
+                static_cast<std::uint32_t>(i), {1 / 3.0f, 1 / 3.0f, 1 / 3.0f},
+                to_float(nearest_on_input(c, tri_[6 * t], tri_[6 * t + 1], tri_[6 * t + 2]))};
         }
-        std::size_t forward = 0, kept = 0;
-        for (std::size_t i = 0; i < slots; ++i) {
-            if (i == n) forward = kept;
-            if (samples[i].corner[0] != kNone) samples[kept++] = samples[i];
-        }
-        samples.resize(kept);
-        const std::size_t reverse = samples.size() - forward;
+        std::size_t forward = 0, reverse = 0;
+        for (std::size_t i = 0; i < slots; ++i)
+            if (samples[i].tri != kNone) ++(i < n ? forward : reverse);
         if (forward == 0) return;
         const double w_reverse =
             reverse ? static_cast<double>(opt_.refit_reverse_weight) * static_cast<double>(forward) / static_cast<double>(reverse) : 0.0;
-        auto weight = [&](std::size_t i) { return i < forward ? 1.0 : w_reverse; };
 
-        // unknowns: the moves d of the free live nodes (others 0)
+        // the normal equations: per live triangle the samples' sum of w b b^T (symmetric, six
+        // numbers), per unknown the right-hand side sum of w b_k (target - point) and its fit
+        // weight sum of w b_k
+        auto& block = fit_block_;
+        block.assign(6 * live.size(), 0.0);
         auto& mass = fit_mass_;
-        mass.assign(n, 0.0);
-        for (std::size_t i = 0; i < samples.size(); ++i)
-            for (int k = 0; k < 3; ++k) mass[samples[i].corner[k]] += weight(i) * samples[i].b[k];
-        auto& moves = fit_moves_;
-        moves.assign(n, 0);
-        for (std::uint32_t v = 0; v < n; ++v) moves[v] = node_[v].alive && node_[v].free && mass[v] > 0;
-        const double mu = static_cast<double>(opt_.refit_regularization);
-        // A d for all three coordinates at once (they share A)
-        auto apply = [&](const BigVector<double>& d, BigVector<double>& out) {
-            std::fill(out.begin(), out.end(), 0.0);
-            for (std::size_t i = 0; i < samples.size(); ++i) {
-                const Sample& s = samples[i];
-                const std::uint32_t* c = s.corner.data();
-                D3 y{};
-                for (int k = 0; k < 3; ++k)
-                    for (int j = 0; j < 3; ++j) y[j] += s.b[k] * d[3 * c[k] + j];
-                const double w = weight(i);
-                for (int k = 0; k < 3; ++k)
-                    for (int j = 0; j < 3; ++j) out[3 * c[k] + j] += w * s.b[k] * y[j];
-            }
-            for (std::uint32_t v = 0; v < n; ++v)
-                for (int j = 0; j < 3; ++j) out[3 * v + j] = moves[v] ? out[3 * v + j] + mu * mass[v] * d[3 * v + j] : 0.0;
-        };
+        mass.assign(m, 0.0);
         auto &r = fit_r_, &d = fit_d_, &p = fit_p_, &ap = fit_ap_;
-        r.assign(3 * n, 0.0), d.assign(3 * n, 0.0), ap.resize(3 * n);
-        for (std::size_t i = 0; i < samples.size(); ++i) {
+        r.assign(3 * m, 0.0), d.assign(3 * m, 0.0), ap.resize(3 * m);
+        for (std::size_t i = 0; i < slots; ++i) {
             const Sample& s = samples[i];
-            const std::uint32_t* c = s.corner.data();
+            if (s.tri == kNone) continue;
+            const double w = i < n ? 1.0 : w_reverse;
+            const std::uint32_t* u = &fit_corner_[3 * s.tri];
+            if (u[0] == kNone && u[1] == kNone && u[2] == kNone) continue;
+            const std::uint32_t* c = &tri_[6 * live[s.tri]];
+            const double b[3] = {s.b[0], s.b[1], s.b[2]};
+            double* q = &block[6 * s.tri];
+            q[0] += w * b[0] * b[0], q[1] += w * b[0] * b[1], q[2] += w * b[0] * b[2];
+            q[3] += w * b[1] * b[1], q[4] += w * b[1] * b[2], q[5] += w * b[2] * b[2];
             D3 e = {s.target[0], s.target[1], s.target[2]};
             for (int k = 0; k < 3; ++k)
-                for (int j = 0; j < 3; ++j) e[j] -= s.b[k] * node_[c[k]].pos[j];
-            const double w = weight(i);
-            for (int k = 0; k < 3; ++k)
-                for (int j = 0; j < 3; ++j) r[3 * c[k] + j] += w * s.b[k] * e[j];
+                for (int j = 0; j < 3; ++j) e[j] -= b[k] * node_[c[k]].pos[j];
+            for (int k = 0; k < 3; ++k) {
+                if (u[k] == kNone) continue;
+                mass[u[k]] += w * b[k];
+                for (int j = 0; j < 3; ++j) r[3 * u[k] + j] += w * b[k] * e[j];
+            }
         }
-        for (std::uint32_t v = 0; v < n; ++v)
-            if (!moves[v]) r[3 * v] = r[3 * v + 1] = r[3 * v + 2] = 0.0;
+        auto& moves = fit_moves_;
+        moves.resize(m);
+        for (std::size_t i = 0; i < m; ++i) {
+            moves[i] = mass[i] > 0;
+            if (!moves[i]) r[3 * i] = r[3 * i + 1] = r[3 * i + 2] = 0.0;
+        }
+        const double mu = static_cast<double>(opt_.refit_regularization);
+        // A d for all three coordinates at once (they share A); an unknown that does not move
+        // has d = 0 throughout (its residual starts at 0 and its row is zeroed)
+        auto apply = [&](const BigVector<double>& x, BigVector<double>& out) {
+            std::fill(out.begin(), out.end(), 0.0);
+            for (std::size_t t = 0; t < live.size(); ++t) {
+                const std::uint32_t* u = &fit_corner_[3 * t];
+                if (u[0] == kNone && u[1] == kNone && u[2] == kNone) continue;
+                const double* q = &block[6 * t];
+                const double a[3][3] = {{q[0], q[1], q[2]}, {q[1], q[3], q[4]}, {q[2], q[4], q[5]}};
+                D3 xs[3];
+                for (int k = 0; k < 3; ++k)
+                    for (int j = 0; j < 3; ++j) xs[k][j] = u[k] == kNone ? 0.0 : x[3 * u[k] + j];
+                for (int k = 0; k < 3; ++k) {
+                    if (u[k] == kNone) continue;
+                    for (int j = 0; j < 3; ++j)
+                        out[3 * u[k] + j] += a[k][0] * xs[0][j] + a[k][1] * xs[1][j] + a[k][2] * xs[2][j];
+                }
+            }
+            for (std::size_t i = 0; i < m; ++i)
+                for (int j = 0; j < 3; ++j) out[3 * i + j] = moves[i] ? out[3 * i + j] + mu * mass[i] * x[3 * i + j] : 0.0;
+        };
         p = r;
         D3 rs{};
-        for (std::uint32_t v = 0; v < n; ++v)
-            for (int j = 0; j < 3; ++j) rs[j] += r[3 * v + j] * r[3 * v + j];
+        for (std::size_t i = 0; i < m; ++i)
+            for (int j = 0; j < 3; ++j) rs[j] += r[3 * i + j] * r[3 * i + j];
         const double rs0 = rs[0] + rs[1] + rs[2];
         for (int it = 0; it < kConjugateGradients; ++it) {
             apply(p, ap);
             D3 pap{}, alpha{}, rn{};
-            for (std::uint32_t v = 0; v < n; ++v)
-                for (int j = 0; j < 3; ++j) pap[j] += p[3 * v + j] * ap[3 * v + j];
+            for (std::size_t i = 0; i < m; ++i)
+                for (int j = 0; j < 3; ++j) pap[j] += p[3 * i + j] * ap[3 * i + j];
             for (int j = 0; j < 3; ++j) alpha[j] = pap[j] > 0 ? rs[j] / pap[j] : 0.0;
-            for (std::uint32_t v = 0; v < n; ++v)
+            for (std::size_t i = 0; i < m; ++i)
                 for (int j = 0; j < 3; ++j) {
-                    d[3 * v + j] += alpha[j] * p[3 * v + j];
-                    r[3 * v + j] -= alpha[j] * ap[3 * v + j];
-                    rn[j] += r[3 * v + j] * r[3 * v + j];
+                    d[3 * i + j] += alpha[j] * p[3 * i + j];
+                    r[3 * i + j] -= alpha[j] * ap[3 * i + j];
+                    rn[j] += r[3 * i + j] * r[3 * i + j];
                 }
             if (rn[0] + rn[1] + rn[2] <= kResidual * rs0) break;
-            for (std::uint32_t v = 0; v < n; ++v)
-                for (int j = 0; j < 3; ++j) p[3 * v + j] = r[3 * v + j] + (rs[j] > 0 ? rn[j] / rs[j] : 0.0) * p[3 * v + j];
+            for (std::size_t i = 0; i < m; ++i)
+                for (int j = 0; j < 3; ++j) p[3 * i + j] = r[3 * i + j] + (rs[j] > 0 ? rn[j] / rs[j] : 0.0) * p[3 * i + j];
             rs = rn;
         }
 
@@ -826,19 +884,19 @@ private:
         auto& normal = fit_normal_;
         normal.resize(live.size());
         for (std::size_t i = 0; i < live.size(); ++i) normal[i] = tri_normal(live[i]);
-        for (std::uint32_t v = 0; v < n; ++v)
-            if (moves[v])
-                for (int j = 0; j < 3; ++j) node_[v].pos[j] += d[3 * v + j];
+        for (std::size_t i = 0; i < m; ++i)
+            if (moves[i])
+                for (int j = 0; j < 3; ++j) node_[fit_nodes_[i]].pos[j] += d[3 * i + j];
         for (bool changed = true; changed;) {
             changed = false;
             for (std::size_t i = 0; i < live.size(); ++i) {
-                const std::uint32_t t = live[i];
-                const std::uint32_t* c = &tri_[6 * t];
-                if (!(moves[c[0]] || moves[c[1]] || moves[c[2]]) || !turned(normal[i], t)) continue;
+                const std::uint32_t* u = &fit_corner_[3 * i];
+                auto moved = [&](int k) { return u[k] != kNone && moves[u[k]]; };
+                if (!(moved(0) || moved(1) || moved(2)) || !turned(normal[i], live[i])) continue;
                 for (int k = 0; k < 3; ++k)
-                    if (moves[c[k]]) {
-                        for (int j = 0; j < 3; ++j) node_[c[k]].pos[j] -= d[3 * c[k] + j];
-                        moves[c[k]] = 0, changed = true;
+                    if (moved(k)) {
+                        for (int j = 0; j < 3; ++j) node_[fit_nodes_[u[k]]].pos[j] -= d[3 * u[k] + j];
+                        moves[u[k]] = 0, changed = true;
                     }
             }
         }
@@ -872,9 +930,9 @@ private:
     BigVector<std::uint32_t> parent_;    // the node each removed one collapsed onto
     BigVector<std::uint32_t> last_tri_;  // the LOD triangle nearest each input node, last round
     struct Sample {
-        std::array<std::uint32_t, 3> corner;  // the LOD triangle's nodes
-        std::array<float, 3> b;               // barycentric weights of the point on it
-        std::array<float, 3> target;          // where that point should be
+        std::uint32_t tri;             // the LOD triangle (its index among the live ones)
+        std::array<float, 3> b;        // barycentric weights of the point on it
+        std::array<float, 3> target;   // where that point should be
     };
     static std::array<float, 3> to_float(const D3& p) {
         return {static_cast<float>(p[0]), static_cast<float>(p[1]), static_cast<float>(p[2])};
@@ -882,8 +940,8 @@ private:
     // the fit's buffers, kept from round to round (fresh pages are zeroed by the kernel: a
     // second allocation per round cost ~0.1 s at 1M triangles)
     BigVector<Sample> fit_samples_;
-    BigVector<std::uint32_t> fit_live_, fit_start_;
-    BigVector<double> fit_mass_, fit_r_, fit_d_, fit_p_, fit_ap_;
+    BigVector<std::uint32_t> fit_live_, fit_slot_, fit_start_, fit_lod_nodes_, fit_nodes_, fit_unknown_, fit_corner_;
+    BigVector<double> fit_block_, fit_mass_, fit_r_, fit_d_, fit_p_, fit_ap_;
     BigVector<std::uint8_t> fit_moves_;
     BigVector<D3> fit_normal_;
 
