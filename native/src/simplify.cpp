@@ -357,7 +357,40 @@ private:
         for (std::uint32_t x = 0; x < n; ++x)
             if (node_[x].border || node_[x].locked) node_[x].free = 0;
         blocked_head_.assign(n, kNone);
-        for (std::uint32_t x = 0; x < n; ++x) evaluate(x);
+        // every node's cheapest collapse, in parallel (nothing is blocked or dead yet: what
+        // evaluate() finds, without its visit marks), then into the heap in node order
+        place_target_.resize(n);
+        place_cost_.resize(n);
+        const auto ln = static_cast<std::int64_t>(n);
+#pragma omp parallel
+        {
+            std::vector<std::uint32_t> seen;
+#pragma omp for schedule(dynamic, 4096)
+            for (std::int64_t i = 0; i < ln; ++i) {
+                const auto u = static_cast<std::uint32_t>(i);
+                place_target_[u] = u;
+                if (node_[u].locked) continue;
+                seen.clear();
+                double best = std::numeric_limits<double>::infinity();
+                for (std::uint32_t t : node_tris_[u])
+                    for (int k = 0; k < 3; ++k) {
+                        const std::uint32_t y = tri_[6 * t + k];
+                        if (y == u || std::find(seen.begin(), seen.end(), y) != seen.end()) continue;
+                        seen.push_back(y);
+                        if (!node_[u].free && node_[y].free) continue;  // that collapse is y -> u, y's to offer
+                        const double c = cost(u, y, placement(u, y));
+                        if (c < best || (c == best && y < place_target_[u])) best = c, place_target_[u] = y;
+                    }
+                place_cost_[u] = best;
+            }
+        }
+        for (std::uint32_t u = 0; u < n; ++u)
+            if (place_target_[u] != u) {
+                node_[u].target = place_target_[u];
+                heap_.set(u, static_cast<float>(place_cost_[u]));
+            }
+        BigVector<std::uint32_t>().swap(place_target_);
+        BigVector<double>().swap(place_cost_);
     }
 
     // The plane through border edge a-b, perpendicular to its triangle: holds the border.
@@ -974,6 +1007,8 @@ private:
         blocked_pool_.push_back({v, blocked_head_[u]});
         blocked_head_[u] = static_cast<std::uint32_t>(blocked_pool_.size() - 1);
     }
+    BigVector<std::uint32_t> place_target_;
+    BigVector<double> place_cost_;
     std::vector<std::uint32_t> count_, ring_;
     std::uint32_t stamp_counter_ = 0;
     std::vector<std::pair<std::uint32_t, std::uint32_t>> wedge_map_;
