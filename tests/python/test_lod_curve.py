@@ -25,6 +25,19 @@ def test_curve_levels():
     assert lod.importance(pts, np.zeros(4, np.float32), MARKS).max() == 0.0
 
 
+def test_core_falls_off_just_outside_its_radius():
+    r = lod.CORE_RADIUS * 0.06  # MARKS' eye distance is 0.06
+    out = 1.0 + lod.CORE_FALLOFF
+    pts = np.array([[-0.03 - f * r, 0.0, 0.0] for f in (0.0, 0.99, 1.0 + lod.CORE_FALLOFF / 2, out * 1.01)], np.float32)
+    w = lod.core_weights(pts, MARKS)
+    assert w[0] == 1.0 and w[1] == 1.0
+    assert w[2] == pytest.approx(0.5, abs=1e-3)  # the smoothstep's middle
+    assert w[3] == 0.0
+    # what the face and the head cost stays put whatever the core's factor
+    assert 1 + lod.IMPORTANCE_FACTOR * lod.FACE_LEVEL == pytest.approx(lod.FACE_COST)
+    assert 1 + lod.IMPORTANCE_FACTOR * lod.HEAD_LEVEL == pytest.approx(lod.HEAD_COST)
+
+
 def test_without_landmarks_the_face_group_is_the_importance():
     face = np.linspace(0, 1, 5).astype(np.float32)
     pts = np.zeros((5, 3), np.float32)

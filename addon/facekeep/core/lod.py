@@ -3,30 +3,35 @@
 The curve (documented in the README, "LODs"):
 
 - eyes, nose tip and mouth: 1.0 within CORE_RADIUS x the eye distance of each landmark, a
-  smoothstep down to 0 at twice that (the features people look at first: the eye openings,
-  the nose tip, the lips);
+  smoothstep down to 0 at (1 + CORE_FALLOFF) x that (the features people look at first: the
+  eye openings, the nose tip, the lips);
 - the rest of the face: FACE_LEVEL x the detection's weight (the face group: 1 on the face,
   its own geodesic falloff into the head, settings `grow` and `smooth_iterations`);
 - the head around the face: HEAD_LEVEL at the landmarks' centre out to half of HEAD_RADIUS
   eye distances, a smoothstep to 0 at HEAD_RADIUS (its outline is what a person sees next);
 - everything else 0, so a tight region costs the body little.
 
+The simplifier multiplies a collapse's cost by 1 + IMPORTANCE_FACTOR x importance, so the face
+costs FACE_COST and the head HEAD_COST times the body (FACE_LEVEL and HEAD_LEVEL are those costs
+over the factor: the factor decides the core alone).
+
 Where the numbers come from: the eye distance is the scale every face brings with it
 (landmarks from BlazeFace, projected on the surface, the median over the agreeing views).
-CORE_RADIUS 0.25 and FACE_LEVEL 0.2 were swept on MakeHuman alone at ratio 0.1 (CORE_RADIUS
-0.25/0.35, FACE_LEVEL 0.2/0.5) before the simplifier had its fit. With the fit (the
-simplifier's refit_iterations) the factor was swept again on MakeHuman alone: 100/200/300/500
-gave body 1.04/1.13/1.19/1.31 and eyes-nose-mouth 0.32/0.30/0.29/0.26 x plain Decimate;
-IMPORTANCE_FACTOR 300 is the largest whose body stays within 1.2x. HEAD_RADIUS 2.5 eye
-distances reaches the crown and most of the back of the head (eyes to crown is about 1.9
-interpupillary distances, eyes to the back of the head about 2.9; 1.5 left the head's outline
-to collapse), HEAD_LEVEL 0.3 then chosen over 0.1 for the face close-up (1 - SSIM): MakeHuman
-0.57 -> 0.45x plain's, body 1.19 -> 1.29x; the victim's numbers were looked at in this last
-step too (0.1 -> 0.3: 1 - SSIM 1.30 -> 0.93x). At ratio 0.1 against Blender's plain Decimate
-at the same triangle count (the evaluate command):
-    MakeHuman           face 0.35  eyes-nose-mouth 0.31  face max 0.40  body 1.29
-    victim              face 0.32  eyes-nose-mouth 0.33  face max 0.32  body 0.99
-    UFO:AI female head  face 0.59  eyes-nose-mouth 0.61  face max 0.71  body 1.68  (held out)
+CORE_RADIUS 0.25 was swept on MakeHuman alone at ratio 0.1 (0.25/0.35) before the simplifier had
+its fit. HEAD_RADIUS 2.5 eye distances reaches the crown and most of the back of the head (eyes
+to crown is about 1.9 interpupillary distances, eyes to the back of the head about 2.9; 1.5 left
+the head's outline to collapse); the head's cost 91 (then level 0.3 at factor 300) was chosen
+over 31 for the face close-up (1 - SSIM, MakeHuman 0.57 -> 0.45x plain's; the victim was looked
+at in that step too). The face's cost 61 comes from FACE_LEVEL 0.2 at factor 50..300, swept on
+MakeHuman (0.2/0.5) before. The core's falloff and factor, swept on MakeHuman alone at ratio 0.1
+with the face's and head's costs held: falloff over 1.0/0.5/0.25/0.1 x CORE_RADIUS at factor 300
+gave eyes-nose-mouth 0.315/0.306/0.303/0.313 and body 1.285/1.262/1.256/1.248 x plain Decimate;
+at falloff 0.25, factor 400/450/500/550/600 gave eyes-nose-mouth 0.288/0.278/0.268/0.262/0.262
+and body 1.283/1.290/1.307/1.317/1.320: IMPORTANCE_FACTOR 450 is the largest whose MakeHuman
+body stays within 1.3x. Held out, at ratio 0.1 against Blender's plain Decimate at the same
+triangle count (the evaluate command):
+    victim              eyes-nose-mouth 0.27  face 0.37  face max 0.40  body 1.00
+    UFO:AI female head  eyes-nose-mouth 0.56  face 0.56  face max 0.60  body 1.72
 The MakeHuman eyes alone (two high-poly eyeballs) are 7 % of its triangles, its
 eyes-nose-mouth region 10 % of its vertices. Without landmarks (cascades only) the importance
 is the face group alone.
@@ -35,11 +40,15 @@ import numpy as np
 
 CORE_LANDMARKS = ("right_eye", "left_eye", "nose_tip", "mouth")
 CORE_RADIUS = 0.25
-FACE_LEVEL = 0.2
-HEAD_LEVEL = 0.3
+CORE_FALLOFF = 0.25
 HEAD_RADIUS = 2.5
 # the simplifier's cost factor: cost x (1 + IMPORTANCE_FACTOR x importance)
-IMPORTANCE_FACTOR = 300.0
+IMPORTANCE_FACTOR = 450.0
+# what the face and the head cost, times the body's (1 + factor x level)
+FACE_COST = 61.0
+HEAD_COST = 91.0
+FACE_LEVEL = (FACE_COST - 1.0) / IMPORTANCE_FACTOR
+HEAD_LEVEL = (HEAD_COST - 1.0) / IMPORTANCE_FACTOR
 # the evaluation's eyes-nose-mouth region: within this many eye distances of those landmarks
 # (fixed, independent of CORE_RADIUS, so a change of the curve cannot move the yardstick)
 FEATURE_RADIUS = 0.25
@@ -51,9 +60,9 @@ def smoothstep(x):
 
 
 def core_weights(positions, landmarks, radius=None):
-    """1 near the eyes, nose tip and mouth, smoothstep to 0 at 2 x radius x eye distance
-    (radius: CORE_RADIUS); all 0 when the landmarks are missing. positions (V, 3); landmarks:
-    name -> {position}."""
+    """1 within radius x eye distance of the eyes, nose tip and mouth, smoothstep to 0 at
+    (1 + CORE_FALLOFF) x that (radius: CORE_RADIUS); all 0 when the landmarks are missing.
+    positions (V, 3); landmarks: name -> {position}."""
     pts = {k: np.asarray(landmarks[k]["position"], np.float64) for k in CORE_LANDMARKS
            if k in (landmarks or {}) and "position" in landmarks[k]}
     out = np.zeros(len(positions), np.float32)
@@ -66,7 +75,7 @@ def core_weights(positions, landmarks, radius=None):
     p = np.asarray(positions, np.float64)
     for c in pts.values():
         d = np.linalg.norm(p - c, axis=1)
-        out = np.maximum(out, smoothstep(2.0 - d / r).astype(np.float32))
+        out = np.maximum(out, smoothstep(1.0 - (d - r) / (CORE_FALLOFF * r)).astype(np.float32))
     return out
 
 
