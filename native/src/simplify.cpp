@@ -668,15 +668,17 @@ private:
         return {input_pos_[3 * node], input_pos_[3 * node + 1], input_pos_[3 * node + 2]};
     }
 
-    // The two surfaces a nearest-point walk runs on: the LOD (nodes where the collapses left
-    // them, triangles as they are now) and the input (as it was before the collapses).
+    // The two surfaces a nearest-point walk runs on: the LOD (its own compact copy, made for
+    // the fit: vertices numbered 0.. in node order, triangles by their index among the live
+    // ones, each vertex's fan; a tenth of the input's size, so the walks stay in cache) and
+    // the input (as it was before the collapses).
     struct LodSurface {
         const Simplifier& s;
-        std::uint32_t node(std::uint32_t t, int k) const { return s.tri_[6 * t + k]; }
-        D3 at(std::uint32_t x) const { return s.node_[x].pos; }
+        std::uint32_t node(std::uint32_t t, int k) const { return s.fit_lod_tri_[3 * t + k]; }
+        D3 at(std::uint32_t x) const { return s.fit_lod_pos_[x]; }
         template <class F>
         void around(std::uint32_t x, F&& f) const {
-            for (std::uint32_t t : s.node_tris_[x]) f(t);
+            for (std::uint32_t i = s.fit_fan_first_[x]; i < s.fit_fan_first_[x + 1]; ++i) f(s.fit_fan_[i]);
         }
     };
     struct InputSurface {
@@ -748,24 +750,38 @@ private:
         live.clear();
         for (std::size_t t = 0; t < t_count; ++t)
             if (tri_alive_[t]) live.push_back(static_cast<std::uint32_t>(t));
-        fit_slot_.assign(t_count, kNone);
-        for (std::size_t i = 0; i < live.size(); ++i) fit_slot_[live[i]] = static_cast<std::uint32_t>(i);
         fit_lod_nodes_.clear();
+        fit_lod_index_.assign(n, kNone);
         fit_unknown_.assign(n, kNone);
         fit_nodes_.clear();
         for (std::uint32_t x = 0; x < n; ++x) {
-            if (!node_[x].alive || live_tris(x).empty()) continue;  // the walks read the lists as they are
+            if (!node_[x].alive || live_tris(x).empty()) continue;
+            fit_lod_index_[x] = static_cast<std::uint32_t>(fit_lod_nodes_.size());
             fit_lod_nodes_.push_back(x);
             if (!node_[x].free) continue;
             fit_unknown_[x] = static_cast<std::uint32_t>(fit_nodes_.size());
             fit_nodes_.push_back(x);
         }
+        const std::size_t lod_n = fit_lod_nodes_.size();
         fit_corner_.resize(3 * live.size());
+        fit_lod_tri_.resize(3 * live.size());
+        fit_fan_first_.assign(lod_n + 1, 0);
         for (std::size_t i = 0; i < live.size(); ++i)
-            for (int k = 0; k < 3; ++k) fit_corner_[3 * i + k] = fit_unknown_[tri_[6 * live[i] + k]];
+            for (int k = 0; k < 3; ++k) {
+                const std::uint32_t x = tri_[6 * live[i] + k];
+                fit_corner_[3 * i + k] = fit_unknown_[x];
+                fit_lod_tri_[3 * i + k] = fit_lod_index_[x];
+                ++fit_fan_first_[fit_lod_index_[x] + 1];
+            }
+        for (std::size_t v = 0; v < lod_n; ++v) fit_fan_first_[v + 1] += fit_fan_first_[v];
+        fit_fan_.resize(3 * live.size());
+        fit_fill_.assign(fit_fan_first_.begin(), fit_fan_first_.end() - 1);
+        for (std::size_t i = 0; i < live.size(); ++i)
+            for (int k = 0; k < 3; ++k) fit_fan_[fit_fill_[fit_lod_tri_[3 * i + k]]++] = static_cast<std::uint32_t>(i);
+        fit_lod_pos_.resize(lod_n);
         fit_start_.resize(n);
-        for (std::uint32_t x = 0; x < n; ++x)
-            fit_start_[x] = input_first_[x] == input_first_[x + 1] ? kNone : survivor(x);  // in no triangle: none
+        for (std::uint32_t x = 0; x < n; ++x)  // in no input triangle, or its survivor in no LOD triangle: none
+            fit_start_[x] = input_first_[x] == input_first_[x + 1] ? kNone : fit_lod_index_[survivor(x)];
         last_tri_.assign(n, kNone);
     }
 
@@ -786,6 +802,7 @@ private:
         const std::size_t slots = n + lod_n + live.size();
         auto& samples = fit_samples_;
         samples.resize(slots);
+        for (std::size_t v = 0; v < lod_n; ++v) fit_lod_pos_[v] = node_[fit_lod_nodes_[v]].pos;
         const LodSurface lod{*this};
         const auto ln = static_cast<std::int64_t>(n), lv = static_cast<std::int64_t>(lod_n),
                    lt = static_cast<std::int64_t>(live.size());
@@ -795,7 +812,7 @@ private:
             Sample& smp = samples[x];
             smp.tri = kNone;
             const std::uint32_t s = fit_start_[x];
-            if (s == kNone || node_tris_[s].empty()) continue;
+            if (s == kNone) continue;
             double w[3];
             const D3 p = input_at(x);
             // from the last round's triangle (the surface moved little), else from the survivor
@@ -806,22 +823,23 @@ private:
             }, w);
             if (t == kNone) continue;
             last_tri_[x] = t;
-            smp = {fit_slot_[t], {float(w[0]), float(w[1]), float(w[2])}, to_float(p)};
+            smp = {t, {float(w[0]), float(w[1]), float(w[2])}, to_float(p)};
         }
 #pragma omp parallel for schedule(dynamic, 4096)
         for (std::int64_t i = 0; i < lv; ++i) {
-            const std::uint32_t v = fit_lod_nodes_[static_cast<std::size_t>(i)];
-            const std::uint32_t t = node_tris_[v].front();
+            const auto v = static_cast<std::uint32_t>(i);
+            const std::uint32_t t = fit_fan_[fit_fan_first_[v]];
             Sample& smp = samples[n + static_cast<std::size_t>(i)];
-            smp = {fit_slot_[t], {0, 0, 0}, to_float(nearest_on_input(node_[v].pos, v))};
-            smp.b[corner(t, v)] = 1.0f;
+            smp = {t, {0, 0, 0}, to_float(nearest_on_input(fit_lod_pos_[v], fit_lod_nodes_[v]))};
+            for (int k = 0; k < 3; ++k)
+                if (fit_lod_tri_[3 * t + k] == v) smp.b[k] = 1.0f;
         }
 #pragma omp parallel for schedule(dynamic, 4096)
         for (std::int64_t i = 0; i < lt; ++i) {
             const std::uint32_t t = live[static_cast<std::size_t>(i)];
             D3 c{};
             for (int k = 0; k < 3; ++k)
-                for (int j = 0; j < 3; ++j) c[j] += node_[tri_[6 * t + k]].pos[j] / 3.0;
+                for (int j = 0; j < 3; ++j) c[j] += fit_lod_pos_[fit_lod_tri_[3 * i + k]][j] / 3.0;
             samples[n + lod_n + static_cast<std::size_t>(i)] = {
                 static_cast<std::uint32_t>(i), {1 / 3.0f, 1 / 3.0f, 1 / 3.0f},
                 to_float(nearest_on_input(c, tri_[6 * t], tri_[6 * t + 1], tri_[6 * t + 2]))};
@@ -848,14 +866,14 @@ private:
             const double w = i < n ? 1.0 : w_reverse;
             const std::uint32_t* u = &fit_corner_[3 * s.tri];
             if (u[0] == kNone && u[1] == kNone && u[2] == kNone) continue;
-            const std::uint32_t* c = &tri_[6 * live[s.tri]];
+            const std::uint32_t* c = &fit_lod_tri_[3 * s.tri];
             const double b[3] = {s.b[0], s.b[1], s.b[2]};
             double* q = &block[6 * s.tri];
             q[0] += w * b[0] * b[0], q[1] += w * b[0] * b[1], q[2] += w * b[0] * b[2];
             q[3] += w * b[1] * b[1], q[4] += w * b[1] * b[2], q[5] += w * b[2] * b[2];
             D3 e = {s.target[0], s.target[1], s.target[2]};
             for (int k = 0; k < 3; ++k)
-                for (int j = 0; j < 3; ++j) e[j] -= b[k] * node_[c[k]].pos[j];
+                for (int j = 0; j < 3; ++j) e[j] -= b[k] * fit_lod_pos_[c[k]][j];
             for (int k = 0; k < 3; ++k) {
                 if (u[k] == kNone) continue;
                 mass[u[k]] += w * b[k];
@@ -973,7 +991,9 @@ private:
     // the fit's buffers, kept from round to round (fresh pages are zeroed by the kernel: a
     // second allocation per round cost ~0.1 s at 1M triangles)
     BigVector<Sample> fit_samples_;
-    BigVector<std::uint32_t> fit_live_, fit_slot_, fit_start_, fit_lod_nodes_, fit_nodes_, fit_unknown_, fit_corner_;
+    BigVector<std::uint32_t> fit_live_, fit_start_, fit_lod_nodes_, fit_nodes_, fit_unknown_, fit_corner_;
+    BigVector<std::uint32_t> fit_lod_index_, fit_lod_tri_, fit_fan_first_, fit_fan_, fit_fill_;
+    BigVector<D3> fit_lod_pos_;
     BigVector<double> fit_block_, fit_mass_, fit_r_, fit_d_, fit_p_, fit_ap_;
     BigVector<std::uint8_t> fit_moves_;
     BigVector<D3> fit_normal_;
