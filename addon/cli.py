@@ -17,6 +17,11 @@ import traceback
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
+# Blender turns Python's byte-code cache off, so every run compiled FaceKeep's modules again
+# (0.04-0.06 s of a 2 s detection run); the cache goes next to them (__pycache__, ignored by
+# git), where Python checks it against the sources' times, and a folder that cannot be written
+# simply keeps compiling
+sys.dont_write_bytecode = False
 
 USAGE = ("usage: blender --background --factory-startup --disable-autoexec --python addon/cli.py -- "
          "{detect INPUT... | evaluate SAMPLE...} --output-dir DIR [options] (-- --help for all)")
@@ -58,6 +63,31 @@ def main(argv):
         return 1
 
 
+def exit_now(code):
+    """End the process with `code` without Blender's own exit, which frees every data-block one
+    by one (0.08-0.09 s after a detection run of the victim, 4 % of the whole command; more on
+    big scenes): everything FaceKeep writes is written and closed by then. Flushes Python's
+    streams and removes Blender's session folder (bpy.app.tempdir, which its exit would have
+    removed) first."""
+    try:
+        import shutil
+        import bpy
+        tmp = bpy.app.tempdir
+        if tmp and os.path.basename(os.path.normpath(tmp)).startswith("blender_"):
+            shutil.rmtree(tmp, ignore_errors=True)
+    except Exception:  # not inside Blender, or no session folder: nothing to remove
+        pass
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:
+            pass
+    os._exit(code)
+
+
 if __name__ == "__main__":
     argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
-    sys.exit(main(argv))  # Blender exits with a --python script's SystemExit code
+    code = main(argv)
+    if os.environ.get("FACEKEEP_BLENDER_EXIT"):  # Blender's own exit (a debugging aid)
+        sys.exit(code)  # Blender exits with a --python script's SystemExit code
+    exit_now(code)

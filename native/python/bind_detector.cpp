@@ -110,25 +110,26 @@ is missing or does not load raises ValueError naming it.)doc")
         .def_property_readonly("cascade_files", [](py::handle self) { return live<FaceDetector>(self, "FaceDetector").cascade_files(); })
         .def(
             "detect",
-            [](py::handle self_, py::object image, py::object rotations) {
+            [](py::handle self_, py::object image, py::object rotations, int min_size) {
                 const FaceDetector& self = live<FaceDetector>(self_, "FaceDetector");
                 PyImage img = image_view(image);
                 std::vector<float> angles = rotation_list(rotations);
                 Detections out;
                 {
                     py::gil_scoped_release release;
-                    out.boxes = self.detect(img.view, angles);
+                    out.boxes = self.detect(img.view, angles, min_size);
                 }
                 return out;
             },
-            py::arg("image"), py::arg("rotations") = py::none(),
-            R"doc(detect(image, rotations=None) -> Detections
+            py::arg("image"), py::arg("rotations") = py::none(), py::arg("min_size") = -1,
+            R"doc(detect(image, rotations=None, min_size=-1) -> Detections
 
 image: uint8 (0..255) or float (0..1), shape (H, W), (H, W, 1), (H, W, 3) RGB
 or (H, W, 4) RGBA, top row first (flip Blender's pixels, which start at the
 bottom). rotations: extra in-plane angles in degrees to search (0 is always
-searched). The result's boxes are x, y, w, h in input pixels (origin top-left,
-clipped to the image) and the confidence.)doc");
+searched). min_size: this call's smallest box side in input pixels (-1: the
+detector's own min_size; 0: the cascade window). The result's boxes are x, y, w, h
+in input pixels (origin top-left, clipped to the image) and the confidence.)doc");
 
     py::class_<BlazeFaceDetector>(m, "BlazeFace", R"doc(BlazeFace(model_file, score_threshold=0.5, iou_threshold=0.3)
 

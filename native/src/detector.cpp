@@ -36,6 +36,9 @@ namespace facekeep {
 // cascadedetect.cpp's Data::read and the Haar/LBP Feature::read take from the file, so
 // only a structure that OpenCV evaluates within bounds is loaded; anything else is a
 // std::invalid_argument naming the file and the first problem.
+// the largest image side and box size the options accept
+constexpr int kMaxPixels = 1 << 16;
+
 namespace {
 
 constexpr int kMaxWindow = 512;           // detection window side, pixels (stock cascades: 20..45)
@@ -204,7 +207,6 @@ FaceDetector::FaceDetector(const std::vector<std::string>& cascade_files, const 
         fail("scale_factor must be in 1.01..10, got ", options.scale_factor);
     if (options.min_neighbors < 0 || options.min_neighbors > 1000)
         fail("min_neighbors must be in 0..1000, got ", options.min_neighbors);
-    constexpr int kMaxPixels = 1 << 16;
     if (options.min_size < 0 || options.min_size > kMaxPixels)
         fail("min_size must be in 0..", kMaxPixels, ", got ", options.min_size);
     if (options.max_size < 0 || options.max_size > kMaxPixels)
@@ -290,9 +292,13 @@ cv::Rect foreground(const cv::Mat& gray) {
 
 }  // namespace
 
-std::vector<Box> FaceDetector::detect(const ImageView& image, const std::vector<float>& rotations) const {
+std::vector<Box> FaceDetector::detect(const ImageView& image, const std::vector<float>& rotations,
+                                      int min_size) const {
+    if (min_size < -1 || min_size > kMaxPixels) detail::fail("min_size must be in -1..", kMaxPixels, ", got ", min_size);
+    if (min_size >= 0 && options_.max_size > 0 && min_size > options_.max_size)
+        detail::fail("min_size (", min_size, ") is larger than the detector's max_size (", options_.max_size, ")");
     try {
-        return detect_unchecked(image, rotations);
+        return detect_unchecked(image, rotations, min_size < 0 ? options_.min_size : min_size);
     } catch (const cv::Exception& e) {  // OpenCV's own assertion text is no message for a user
         detail::fail("face detection failed on a ", image.width, "x", image.height, " image: ", e.err, " (in ",
                      e.func, ")");
@@ -394,12 +400,13 @@ bool input_box(const cv::Rect& r, const cv::Mat& back, const SearchImage& s, con
 
 }  // namespace
 
-std::vector<Box> FaceDetector::detect_unchecked(const ImageView& image, const std::vector<float>& rotations) const {
+std::vector<Box> FaceDetector::detect_unchecked(const ImageView& image, const std::vector<float>& rotations,
+                                                int min_size) const {
     for (float a : rotations)
         if (!std::isfinite(a)) detail::fail("rotations holds a non-finite angle (", a, ")");
     const SearchImage s = search_image(image, options_);
     if (s.empty) return {};
-    const int min_side = static_cast<int>(std::lround(options_.min_size * s.scale));
+    const int min_side = static_cast<int>(std::lround(min_size * s.scale));
     const int max_side = static_cast<int>(std::lround(options_.max_size * s.scale));
     std::vector<float> angles{0.0f};
     for (float a : rotations)

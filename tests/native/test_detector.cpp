@@ -42,6 +42,30 @@ TEST(FaceDetector, FindsTheRenderedFace) {
     EXPECT_TRUE(lbp);
 }
 
+// A call's min_size: the face (about 140 px of the 512 px fixture) is found with a smaller
+// one, not with a larger one; -1 is the detector's own; out of range throws.
+TEST(FaceDetector, MinSizePerCall) {
+    cv::Mat rgb = fixture_rgb();
+    ASSERT_FALSE(rgb.empty());
+    FaceDetector det({kAlt2, kLbp});
+    const auto all = det.detect(view_of(rgb));
+    const auto own = det.detect(view_of(rgb), {}, -1);
+    ASSERT_EQ(all.size(), own.size());
+    const auto large = det.detect(view_of(rgb), {}, 100);
+    ASSERT_FALSE(large.empty());
+    for (const Box& b : large) {
+        EXPECT_GE(b.w, 100.0f);
+        EXPECT_TRUE(on_face(b));
+    }
+    EXPECT_TRUE(det.detect(view_of(rgb), {}, 300).empty());
+    EXPECT_THROW(det.detect(view_of(rgb), {}, -2), std::invalid_argument);
+    EXPECT_THROW(det.detect(view_of(rgb), {}, 1 << 20), std::invalid_argument);
+    DetectorOptions o;
+    o.max_size = 120;
+    FaceDetector capped({kAlt2}, o);
+    EXPECT_THROW(capped.detect(view_of(rgb), {}, 200), std::invalid_argument);
+}
+
 TEST(FaceDetector, AcceptsGrayFloatAndDownsampling) {
     cv::Mat rgb = fixture_rgb();
     ASSERT_FALSE(rgb.empty());

@@ -123,3 +123,30 @@ def test_blazeface_refuses_other_files(fk, tmp_path):
         fk.BlazeFace(str(other))
     with pytest.raises(ValueError, match="score_threshold"):
         fk.BlazeFace(BACK, score_threshold=-1)
+
+
+def test_hybrid_closeups_search_only_large_faces(fk, face_image):
+    """HYBRID's close-ups run the cascades only for faces of at least CLOSEUP_MIN_FACE of the
+    image side (a close-up frames the found face); the sampling views run BlazeFace alone, and
+    CASCADES (the thesis) searches every scale everywhere."""
+    from facekeep.core import detectors
+    from facekeep.core.settings import Settings
+    hybrid = detectors.Sources(fk, Settings(detector="HYBRID"))
+    if not any(isinstance(det, fk.BlazeFace) for _, det in hybrid.parts):
+        pytest.skip("BlazeFace model not fetched")
+    assert not any(isinstance(det, fk.FaceDetector) for _, det in hybrid.parts)
+    wrapped = [det for _, det in hybrid.closeup.parts if isinstance(det, detectors.LargeFaces)]
+    assert len(wrapped) == 1
+    # the fixture's face is ~140 px of 512: found at a quarter of 512 (128 px), not at 0.3 (154 px)
+    found = hybrid.closeup.detect(face_image)
+    cascade_boxes = found.boxes[found.cascade < len(Settings().cascades)]
+    assert len(cascade_boxes) >= 1 and (cascade_boxes[:, 2] >= 128).all() and on_face(cascade_boxes).all()
+    # the same face at half the size (~70 px) in a 512 px image: under a quarter of it
+    small = np.empty_like(face_image)
+    small[:] = face_image[0, 0]
+    small[128:384, 128:384] = face_image[::2, ::2]
+    found = wrapped[0].detect(small)
+    assert len(found.boxes) == 0
+    assert len(fk.FaceDetector(Settings().cascade_paths()).detect(small).boxes) >= 1  # every scale: found
+    thesis = detectors.Sources(fk, Settings(detector="CASCADES"))
+    assert thesis.closeup is thesis

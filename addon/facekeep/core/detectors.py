@@ -28,6 +28,25 @@ def model_status(model="BACK", model_dir=MODEL_DIR):
                   "and the npm registry); the cascades still work")
 
 
+# the smallest face a close-up's cascades look for, as a share of the image side. A close-up
+# shows the found face's region with 50 % around it, so the region spans 2/3 of the frame;
+# the cascades' boxes on the samples' faces there measured 88-205 px of 256 (0.34-0.80), and
+# the search below a quarter costs 3/4 of their time (20.3 -> 4.6 ms per 256 px image)
+CLOSEUP_MIN_FACE = 0.25
+
+
+class LargeFaces:
+    """A cascade FaceDetector that searches only faces of at least CLOSEUP_MIN_FACE of the
+    image's shorter side."""
+
+    def __init__(self, detector):
+        self.detector = detector
+
+    def detect(self, image):
+        side = min(int(np.shape(image)[0]), int(np.shape(image)[1]))
+        return self.detector.detect(image, min_size=int(CLOSEUP_MIN_FACE * side))
+
+
 class Sources:
     """The detectors of a run, as one Detector (core.pipeline.Detector). `closeup` is the one
     for close-up views (HYBRID: the cascades join there), `landmark_detector` BlazeFace alone."""
@@ -59,10 +78,13 @@ class Sources:
             raise FaceKeepError(str(exc)) from exc
         # HYBRID: the cascades only where the face fills the frame (they need ~5x the CNN's
         # time per image and miss the small faces of full-body views); without a CNN everywhere
-        self.parts = cnn if settings.detector == "HYBRID" and cnn else cascades + cnn
-        self.closeup_parts = cascades + cnn
+        hybrid = settings.detector == "HYBRID" and cnn
+        self.parts = cnn if hybrid else cascades + cnn
+        # HYBRID's close-ups frame the found face (its region fills 2/3 of the frame): the
+        # cascades that join there skip the scales of faces smaller than CLOSEUP_MIN_FACE
+        self.closeup_parts = [(first, LargeFaces(det)) for first, det in cascades] + cnn if hybrid else self.parts
         # the detector for close-up views: this one, or with the cascades added (HYBRID)
-        self.closeup = self if len(self.parts) == len(self.closeup_parts) else self._subset(self.closeup_parts)
+        self.closeup = self._subset(self.closeup_parts) if hybrid else self
 
     def _subset(self, parts):
         """These parts alone, as a Sources of the same source names."""

@@ -66,14 +66,16 @@ public:
 
     // image: see ImageView; width, height >= 1. rotations: extra in-plane angles in
     // degrees (0 is always searched first and need not be listed). Boxes are
-    // clipped to the image. Thread-safe (calls on one detector are serialised).
-    std::vector<Box> detect(const ImageView& image, const std::vector<float>& rotations = {}) const;
+    // clipped to the image. min_size: this call's smallest box side in input pixels
+    // (-1: the options'; 0: the cascade window), e.g. a close-up that frames the face
+    // need not search small faces. Thread-safe (calls on one detector are serialised).
+    std::vector<Box> detect(const ImageView& image, const std::vector<float>& rotations = {}, int min_size = -1) const;
 
     const std::vector<std::string>& cascade_files() const { return files_; }
     const DetectorOptions& options() const { return options_; }
 
 private:
-    std::vector<Box> detect_unchecked(const ImageView& image, const std::vector<float>& rotations) const;
+    std::vector<Box> detect_unchecked(const ImageView& image, const std::vector<float>& rotations, int min_size) const;
     struct Impl;
     std::unique_ptr<Impl> impl_;
     std::vector<std::string> files_;
