@@ -150,3 +150,21 @@ def test_hybrid_closeups_search_only_large_faces(fk, face_image):
     assert len(fk.FaceDetector(Settings().cascade_paths()).detect(small).boxes) >= 1  # every scale: found
     thesis = detectors.Sources(fk, Settings(detector="CASCADES"))
     assert thesis.closeup is thesis
+
+
+def test_detectors_load_in_the_background_and_a_bad_file_is_reported_at_first_use(fk, tmp_path):
+    """Sources loads its detectors on a second thread; the first use waits for all of them, and
+    a cascade that does not load is a FaceKeepError naming it (before any image is detected),
+    every time it is asked again."""
+    from facekeep.core import detectors
+    from facekeep.core.errors import FaceKeepError
+    from facekeep.core.settings import Settings
+    junk = tmp_path / "junk.xml"
+    junk.write_text("this is not xml")
+    sources = detectors.Sources(fk, Settings(detector="CASCADES", cascades=(str(junk),)))
+    assert sources.names == ["junk.xml"]  # known at once: the reports name the sources
+    for _ in range(2):
+        with pytest.raises(FaceKeepError, match="junk.xml"):
+            sources.detect(np.zeros((64, 64, 3), np.uint8))
+    good = detectors.Sources(fk, Settings(detector="CASCADES"))
+    assert [type(det) for _, det in good.parts] == [fk.FaceDetector] and good.closeup is good
