@@ -182,6 +182,40 @@ def cancelled_with(text):
     return res == {'CANCELLED'} and text is None
 
 
+def test_repeated_triangles_keep_the_custom_normals():
+    """A LOD whose triangles repeat one over the same three vertices, or repeat a vertex (the
+    vertex subset makes both where an input has vertices split at one position), still gets its
+    custom normals: those triangles are dropped before the mesh is built, so every corner keeps
+    its original corner's normal (the UFO:AI female head's 0.5 LOD lost them and rendered
+    faceted)."""
+    from facekeep.blender import compat
+    bpy.ops.wm.read_homefile(use_empty=True)
+    fkt.register()
+    bpy.ops.mesh.primitive_ico_sphere_add(subdivisions=2, radius=1.0)
+    obj = bpy.context.active_object
+    me = obj.data
+    for p in me.polygons:
+        p.use_smooth = False  # faces flagged flat, shaded smooth by custom normals (as imported game heads)
+    if hasattr(me, "use_auto_smooth"):
+        me.use_auto_smooth = True
+    co = np.array([v.co[:] for v in me.vertices])
+    me.normals_split_custom_set([tuple(co[lp.vertex_index] / np.linalg.norm(co[lp.vertex_index])) for lp in me.loops])
+    want = compat.corner_normals(me)
+    w = lod.wedges(me)
+    n = len(w.triangles)
+    tris = np.vstack([w.triangles, w.triangles[:1], w.triangles[1:2, [0, 0, 1]]])  # a repeat, a repeated vertex
+    source = np.r_[np.arange(n), 0, 1]
+    new, kept = lod.build_lod_mesh(obj, w, tris, w.positions, "Repeats", source)
+    fkt.check(len(new.polygons) == n, f"{len(new.polygons)} faces for {n} distinct triangles")
+    fkt.check(new.has_custom_normals, "the LOD has no custom normals")
+    got = compat.corner_normals(new)
+    lv = np.array([kept[lp.vertex_index] for lp in new.loops])
+    expect = co[lv] / np.linalg.norm(co[lv], axis=1, keepdims=True)
+    fkt.check(np.abs(got - expect).max() < 1e-3, f"corner normals off by {np.abs(got - expect).max():.4f}")
+    fkt.check(np.abs(want - co[[lp.vertex_index for lp in me.loops]] / np.linalg.norm(
+        co[[lp.vertex_index for lp in me.loops]], axis=1, keepdims=True)).max() < 1e-3, "the source's normals are smooth")
+
+
 def test_bad_input_is_a_clear_error():
     arm, head, body = character()
     bpy.context.scene.facekeep.lod_ratios = "0.5,2"

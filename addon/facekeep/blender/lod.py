@@ -114,6 +114,18 @@ def build_lod_mesh(obj, w, triangles, positions, name, source):
     """A new mesh for obj: the wedges' triangles (wedge indices), positions (W, 3) object space,
     source: the input triangle (index into w.triangles) each one was."""
     src = obj.data
+    # what Mesh.validate() would remove, removed here first so that every per-corner array below
+    # stays aligned with the mesh's corners: triangles with a repeated vertex and repeats of a
+    # triangle over the same three vertices (the vertex subset can make both where an input has
+    # vertices split at one position; the UFO:AI female head's 0.5 LOD had two, and its custom
+    # normals were dropped for the count mismatch: it rendered faceted)
+    tri_vertices = w.vertex[triangles]
+    distinct = ((tri_vertices[:, 0] != tri_vertices[:, 1]) & (tri_vertices[:, 1] != tri_vertices[:, 2]) &
+                (tri_vertices[:, 0] != tri_vertices[:, 2]))
+    first = np.zeros(len(triangles), bool)
+    first[np.unique(np.sort(tri_vertices, axis=1), axis=0, return_index=True)[1]] = True
+    if not (distinct & first).all():
+        triangles, source = triangles[distinct & first], np.asarray(source)[distinct & first]
     used_wedges = triangles.ravel()
     verts_of_corner = w.vertex[used_wedges]
     kept, new_index = np.unique(verts_of_corner, return_inverse=True)
