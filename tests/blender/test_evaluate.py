@@ -3,6 +3,7 @@ negative) at one ratio: detection precision/recall, FaceKeep's face against plai
 Decimate's, FaceKeep's simplifier against both, the negative's check, and a self-contained HTML report."""
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -49,6 +50,9 @@ neg = samples["mrfixit"]["detection"]
 fkt.check(neg["status"] == "no_face" or neg["confidence"] < 0.25,
           f"mrfixit: no face, or confidence below 0.25 ({neg['status']}, {neg['confidence']})")
 page = open(os.path.join(out, "report.html")).read()
-fkt.check(page.count("data:image/png;base64,") >= 8 and "<svg" in page and "http" not in page.replace(
-    "http://www.w3.org/2000/svg", ""), "report.html is self-contained with pictures and a plot")
+# no link out of the page: "http" outside the pictures' own bytes (base64 holds "http" by chance:
+# one in ~17M four-letter runs, a 12 MB report often has one) and the SVG namespace
+text = re.sub(r"data:image/png;base64,[A-Za-z0-9+/=]*", "", page).replace("http://www.w3.org/2000/svg", "")
+fkt.check(page.count("data:image/png;base64,") >= 8 and "<svg" in page and "http" not in text,
+          "report.html is self-contained with pictures and a plot")
 fkt.done()
