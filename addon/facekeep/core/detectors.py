@@ -73,7 +73,6 @@ class Sources:
         self.names = []   # a name per source: cascade file names, then "blazeface-..."
         self.warnings = []
         self._cnn_type = fk.BlazeFace
-        self._hybrid = False
         cascades, cnn, loads = [], [], []  # loads: (list it goes in, first source index, future)
         if settings.detector in ("CASCADES", "BOTH", "HYBRID"):
             paths = settings.cascade_paths()
@@ -101,16 +100,22 @@ class Sources:
         if self._loading is None:
             return
         loads, cascades, cnn, hybrid = self._loading
-        self._loading = None
         try:
-            for into, first, future in loads:
-                into.append((first, future.result()))
-        except ValueError as exc:
-            self._error = FaceKeepError(str(exc))
-            raise self._error from exc
-        finally:
+            made = [future.result() for _, _, future in loads]
+        except Exception as exc:
             for _, _, future in loads:
                 future.cancel()
+            self._loading = None
+            # a file the native loader refuses (ValueError, with its reason) is the user's
+            # error; anything else stays what it is; both are raised at every later use too
+            self._error = FaceKeepError(str(exc)) if isinstance(exc, ValueError) else exc
+            if self._error is exc:
+                raise
+            raise self._error from exc
+        # (interrupted while waiting: nothing changed, the next use waits again)
+        self._loading = None
+        for (into, first, _), det in zip(loads, made):
+            into.append((first, det))
         # HYBRID: the cascades only where the face fills the frame (they need ~5x the CNN's
         # time per image and miss the small faces of full-body views); without a CNN everywhere
         hybrid = hybrid and bool(cnn)
