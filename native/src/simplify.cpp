@@ -378,7 +378,8 @@ private:
                         if (y == u || std::find(seen.begin(), seen.end(), y) != seen.end()) continue;
                         seen.push_back(y);
                         if (!node_[u].free && node_[y].free) continue;  // that collapse is y -> u, y's to offer
-                        const double c = cost(u, y, placement(u, y));
+                        D3 p;
+                        const double c = priced(u, y, p);
                         if (c < best || (c == best && y < place_target_[u])) best = c, place_target_[u] = y;
                     }
                 place_cost_[u] = best;
@@ -417,7 +418,11 @@ private:
     // the only kind a border or locked vertex takes part in).
     D3 placement(std::uint32_t u, std::uint32_t v) const {
         if (opt_.keep_positions || !node_[u].free || !node_[v].free) return node_[v].pos;
-        const Quadric q = sum(node_[u].q, node_[v].q);
+        return place(sum(node_[u].q, node_[v].q), u, v);
+    }
+
+    // placement() for the summed quadric q of u and v (both free, positions may move)
+    D3 place(const Quadric& q, std::uint32_t u, std::uint32_t v) const {
         // solve A p = -b by Cramer's rule; a near-singular A (a flat or straight patch) has no
         // single best point: then the best of the ends and the midpoint
         const double a00 = q.a00, a01 = q.a01, a02 = q.a02, a11 = q.a11, a12 = q.a12, a22 = q.a22;
@@ -445,9 +450,12 @@ private:
         return best;
     }
 
-    double cost(std::uint32_t u, std::uint32_t v, const D3& p) const {
-        const double e = sum(node_[u].q, node_[v].q).eval(p);
-        return e * (1.0 + static_cast<double>(opt_.importance_factor) * std::max(node_[u].weight, node_[v].weight));
+    // The cost of u -> v (its quadric error times the importance's factor) and in p where the
+    // survivor goes: placement() and the error from one sum of the two quadrics
+    double priced(std::uint32_t u, std::uint32_t v, D3& p) const {
+        const Quadric q = sum(node_[u].q, node_[v].q);
+        p = opt_.keep_positions || !node_[u].free || !node_[v].free ? node_[v].pos : place(q, u, v);
+        return q.eval(p) * (1.0 + static_cast<double>(opt_.importance_factor) * std::max(node_[u].weight, node_[v].weight));
     }
 
     // u's cheapest collapse that is not blocked, into the heap (or u out of it)
@@ -468,8 +476,8 @@ private:
                 if (node_[y].stamp == stamp_counter_) continue;
                 node_[y].stamp = stamp_counter_;
                 if (!node_[u].free && node_[y].free) continue;  // that collapse is y -> u, y's to offer
-                const D3 p = placement(u, y);
-                const double c = cost(u, y, p);
+                D3 p;
+                const double c = priced(u, y, p);
                 if (c < best || (c == best && y < best_v)) best = c, best_v = y;
             }
         if (best_v == u) {
@@ -620,8 +628,8 @@ private:
             }
             // else only x -> v changed (x's other costs depend on quadrics and positions that did not)
             if (!node_[x].free && node_[v].free) continue;
-            const D3 at = placement(x, v);
-            const double c = cost(x, v, at);
+            D3 at;
+            const double c = priced(x, v, at);
             if (static_cast<float>(c) < heap_.key(x)) {
                 node_[x].target = v;
                 heap_.set(x, static_cast<float>(c));
