@@ -27,6 +27,9 @@
 
 namespace facekeep {
 
+// the largest image side and box size the options accept
+constexpr int kMaxPixels = 1 << 16;
+
 // -- what a cascade file must hold before OpenCV may load it ------------------------------
 //
 // OpenCV's CascadeClassifier trusts its XML: a feature rectangle outside the detection
@@ -36,9 +39,6 @@ namespace facekeep {
 // cascadedetect.cpp's Data::read and the Haar/LBP Feature::read take from the file, so
 // only a structure that OpenCV evaluates within bounds is loaded; anything else is a
 // std::invalid_argument naming the file and the first problem.
-// the largest image side and box size the options accept
-constexpr int kMaxPixels = 1 << 16;
-
 namespace {
 
 constexpr int kMaxWindow = 512;           // detection window side, pixels (stock cascades: 20..45)

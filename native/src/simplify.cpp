@@ -247,8 +247,10 @@ public:
         while (live_triangles_ > opt_.target_triangles && !heap_.empty()) {
             const std::uint32_t u = heap_.top();
             const std::uint32_t v = node_[u].target;
-            const D3 p = placement(u, v);  // as when it was priced: u, v and their quadrics are unchanged
-            const double error = collapse_error(u, v, p);
+            // as when it was priced: u, v and their quadrics are unchanged
+            const Quadric q = sum(node_[u].q, node_[v].q);
+            const D3 p = survivor_at(q, u, v);
+            const double error = q.w > 0 ? std::sqrt(q.eval(p) / q.w) : 0.0;
             if (error > max_error) break;
             if (!allowed(u, v, p)) {
                 block(u, v);  // until u's neighbourhood changes
@@ -371,18 +373,11 @@ private:
                 place_target_[u] = u;
                 if (node_[u].locked) continue;
                 seen.clear();
-                double best = std::numeric_limits<double>::infinity();
-                for (std::uint32_t t : node_tris_[u])
-                    for (int k = 0; k < 3; ++k) {
-                        const std::uint32_t y = tri_[6 * t + k];
-                        if (y == u || std::find(seen.begin(), seen.end(), y) != seen.end()) continue;
-                        seen.push_back(y);
-                        if (!node_[u].free && node_[y].free) continue;  // that collapse is y -> u, y's to offer
-                        D3 p;
-                        const double c = priced(u, y, p);
-                        if (c < best || (c == best && y < place_target_[u])) best = c, place_target_[u] = y;
-                    }
-                place_cost_[u] = best;
+                place_target_[u] = cheapest(u, node_tris_[u], place_cost_[u], [&](std::uint32_t y) {
+                    if (y == u || std::find(seen.begin(), seen.end(), y) != seen.end()) return true;
+                    seen.push_back(y);
+                    return false;
+                });
             }
         }
         for (std::uint32_t u = 0; u < n; ++u)
@@ -408,20 +403,14 @@ private:
         node_[b].q += q;
     }
 
-    double collapse_error(std::uint32_t u, std::uint32_t v, const D3& p) const {
-        const Quadric q = sum(node_[u].q, node_[v].q);
-        return q.w > 0 ? std::sqrt(q.eval(p) / q.w) : 0.0;
-    }
-
     // Where the survivor of u -> v goes: where Q_u + Q_v is least when both are free (not on
     // an open border, not locked) and positions may move; else v stays (a half-edge collapse,
     // the only kind a border or locked vertex takes part in).
-    D3 placement(std::uint32_t u, std::uint32_t v) const {
-        if (opt_.keep_positions || !node_[u].free || !node_[v].free) return node_[v].pos;
-        return place(sum(node_[u].q, node_[v].q), u, v);
+    D3 survivor_at(const Quadric& q, std::uint32_t u, std::uint32_t v) const {
+        return opt_.keep_positions || !node_[u].free || !node_[v].free ? node_[v].pos : place(q, u, v);
     }
 
-    // placement() for the summed quadric q of u and v (both free, positions may move)
+    // survivor_at() where both are free and positions may move
     D3 place(const Quadric& q, std::uint32_t u, std::uint32_t v) const {
         // solve A p = -b by Cramer's rule; a near-singular A (a flat or straight patch) has no
         // single best point: then the best of the ends and the midpoint
@@ -451,11 +440,29 @@ private:
     }
 
     // The cost of u -> v (its quadric error times the importance's factor) and in p where the
-    // survivor goes: placement() and the error from one sum of the two quadrics
+    // survivor goes, from one sum of the two quadrics
     double priced(std::uint32_t u, std::uint32_t v, D3& p) const {
         const Quadric q = sum(node_[u].q, node_[v].q);
-        p = opt_.keep_positions || !node_[u].free || !node_[v].free ? node_[v].pos : place(q, u, v);
+        p = survivor_at(q, u, v);
         return q.eval(p) * (1.0 + static_cast<double>(opt_.importance_factor) * std::max(node_[u].weight, node_[v].weight));
+    }
+
+    // The neighbour of u over `tris` that u collapses onto most cheaply (u itself if none) and
+    // its cost in `best`; skip(y): y was seen already, or is blocked (the caller's marks)
+    template <class Skip>
+    std::uint32_t cheapest(std::uint32_t u, const std::vector<std::uint32_t>& tris, double& best, Skip&& skip) const {
+        best = std::numeric_limits<double>::infinity();
+        std::uint32_t best_v = u;
+        for (std::uint32_t t : tris)
+            for (int k = 0; k < 3; ++k) {
+                const std::uint32_t y = tri_[6 * t + k];
+                if (skip(y)) continue;
+                if (!node_[u].free && node_[y].free) continue;  // that collapse is y -> u, y's to offer
+                D3 p;
+                const double c = priced(u, y, p);
+                if (c < best || (c == best && y < best_v)) best = c, best_v = y;
+            }
+        return best_v;
     }
 
     // u's cheapest collapse that is not blocked, into the heap (or u out of it)
@@ -468,18 +475,12 @@ private:
         node_[u].stamp = stamp_counter_;
         for (std::uint32_t b = blocked_head_[u]; b != kNone; b = blocked_pool_[b].next)
             node_[blocked_pool_[b].target].stamp = stamp_counter_;
-        double best = std::numeric_limits<double>::infinity();
-        std::uint32_t best_v = u;
-        for (std::uint32_t t : live_tris(u))
-            for (int k = 0; k < 3; ++k) {
-                const std::uint32_t y = tri_[6 * t + k];
-                if (node_[y].stamp == stamp_counter_) continue;
-                node_[y].stamp = stamp_counter_;
-                if (!node_[u].free && node_[y].free) continue;  // that collapse is y -> u, y's to offer
-                D3 p;
-                const double c = priced(u, y, p);
-                if (c < best || (c == best && y < best_v)) best = c, best_v = y;
-            }
+        double best;
+        const std::uint32_t best_v = cheapest(u, live_tris(u), best, [&](std::uint32_t y) {
+            if (node_[y].stamp == stamp_counter_) return true;
+            node_[y].stamp = stamp_counter_;
+            return false;
+        });
         if (best_v == u) {
             heap_.remove(u);
             return;

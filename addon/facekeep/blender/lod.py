@@ -122,10 +122,11 @@ def build_lod_mesh(obj, w, triangles, positions, name, source):
     tri_vertices = w.vertex[triangles]
     distinct = ((tri_vertices[:, 0] != tri_vertices[:, 1]) & (tri_vertices[:, 1] != tri_vertices[:, 2]) &
                 (tri_vertices[:, 0] != tri_vertices[:, 2]))
-    first = np.zeros(len(triangles), bool)
-    first[np.unique(np.sort(tri_vertices, axis=1), axis=0, return_index=True)[1]] = True
-    if not (distinct & first).all():
-        triangles, source = triangles[distinct & first], np.asarray(source)[distinct & first]
+    keep = np.zeros(len(triangles), bool)
+    keep[np.unique(np.sort(tri_vertices, axis=1), axis=0, return_index=True)[1]] = True
+    keep &= distinct
+    if not keep.all():
+        triangles, source = triangles[keep], np.asarray(source)[keep]
     used_wedges = triangles.ravel()
     verts_of_corner = w.vertex[used_wedges]
     kept, new_index = np.unique(verts_of_corner, return_inverse=True)

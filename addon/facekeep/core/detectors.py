@@ -73,10 +73,10 @@ class Sources:
         self.names = []   # a name per source: cascade file names, then "blazeface-..."
         self.warnings = []
         self._cnn_type = fk.BlazeFace
-        cascades, cnn, loads = [], [], []  # loads: (list it goes in, first source index, future)
+        loads = []  # (first source index, future of the detector)
         if settings.detector in ("CASCADES", "BOTH", "HYBRID"):
             paths = settings.cascade_paths()
-            loads.append((cascades, len(self.names), _load(fk.FaceDetector, paths)))
+            loads.append((len(self.names), _load(fk.FaceDetector, paths)))
             self.names += [os.path.basename(p) for p in paths]
         if settings.detector in ("CNN", "BOTH", "HYBRID"):
             models = ("BACK", "FRONT") if settings.cnn_model == "BOTH" else (settings.cnn_model,)
@@ -87,9 +87,9 @@ class Sources:
                 if path is None:
                     self.warnings.append(message)
                 else:
-                    loads.append((cnn, len(self.names), _load(fk.BlazeFace, path)))
+                    loads.append((len(self.names), _load(fk.BlazeFace, path)))
                     self.names.append("blazeface-" + model.lower())
-        self._loading = (loads, cascades, cnn, settings.detector == "HYBRID")
+        self._loading = (loads, settings.detector == "HYBRID")
         self._parts = self._closeup_parts = self._closeup = None
         self._error = None  # a detector that did not load: raised at every use
 
@@ -99,11 +99,11 @@ class Sources:
             raise self._error
         if self._loading is None:
             return
-        loads, cascades, cnn, hybrid = self._loading
+        loads, hybrid = self._loading
         try:
-            made = [future.result() for _, _, future in loads]
+            made = [(first, future.result()) for first, future in loads]
         except Exception as exc:
-            for _, _, future in loads:
+            for _, future in loads:
                 future.cancel()
             self._loading = None
             # a file the native loader refuses (ValueError, with its reason) is the user's
@@ -114,8 +114,8 @@ class Sources:
             raise self._error from exc
         # (interrupted while waiting: nothing changed, the next use waits again)
         self._loading = None
-        for (into, first, _), det in zip(loads, made):
-            into.append((first, det))
+        cascades = [(first, det) for first, det in made if not isinstance(det, self._cnn_type)]
+        cnn = [(first, det) for first, det in made if isinstance(det, self._cnn_type)]
         # HYBRID: the cascades only where the face fills the frame (they need ~5x the CNN's
         # time per image and miss the small faces of full-body views); without a CNN everywhere
         hybrid = hybrid and bool(cnn)
