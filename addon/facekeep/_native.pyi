@@ -87,6 +87,8 @@ class SimplifyResult:
     triangles: NDArray[np.int32]
     source: NDArray[np.int32]
     positions: NDArray[np.float32]
+    resample_triangle: NDArray[np.int32]
+    resample_weights: NDArray[np.float32]
     collapses: int
     error: float
     input_triangles: int

@@ -31,6 +31,24 @@ void bind_simplify(py::module_& m) {
                 return out;
             },
             "float32[V, 3]: every input vertex's position in the result (moved survivors, the rest as given)")
+        .def_property_readonly(
+            "resample_triangle",
+            [](const SimplifyResult& r) {
+                py::array_t<std::int32_t> out(static_cast<py::ssize_t>(r.resample_triangle.size()));
+                std::transform(r.resample_triangle.begin(), r.resample_triangle.end(), out.mutable_data(),
+                               [](std::uint32_t t) { return t == 0xffffffffu ? -1 : static_cast<std::int32_t>(t); });
+                return out;
+            },
+            "int32[V]: for a vertex that moved, the input triangle (in its own chart: UV island) nearest its new "
+            "position, where its corner data (UVs) should be read; -1: it did not move (or is not in the result)")
+        .def_property_readonly(
+            "resample_weights",
+            [](const SimplifyResult& r) {
+                py::array_t<float> out({static_cast<py::ssize_t>(r.resample_weights.size() / 3), py::ssize_t{3}});
+                std::copy(r.resample_weights.begin(), r.resample_weights.end(), out.mutable_data());
+                return out;
+            },
+            "float32[V, 3]: the barycentric weights of that point on resample_triangle's corners")
         .def_readonly("collapses", &SimplifyResult::collapses, "edge collapses made")
         .def_readonly("error", &SimplifyResult::error,
                       "largest collapse error made: RMS distance of its quadric, world units, before importance")

@@ -235,6 +235,7 @@ public:
     Simplifier(const float* positions, std::size_t vertex_count, const std::uint32_t* triangles,
                std::size_t triangle_count, const float* importance, const SimplifyOptions& options)
         : opt_(options),
+          caller_tris_(triangles),
           mesh_(positions, vertex_count, triangles, triangle_count, options.weld_tolerance, /*connectivity=*/false),
           heap_(mesh_.node_count()) {
         build(positions, triangles, triangle_count, importance);
@@ -265,6 +266,7 @@ public:
             prepare_fit();
             for (int round = 0; round < opt_.refit_iterations; ++round) refit();
         }
+        if (!opt_.keep_positions) resample(out);
         const auto& node_of = mesh_.vertex_node();
         out.positions = mesh_.positions();  // removed vertices as given, survivors where they went
         for (std::size_t i = 0; i < mesh_.vertex_count(); ++i)
@@ -305,7 +307,7 @@ private:
             ++live_triangles_;
             ++degree[a], ++degree[b], ++degree[c];
         }
-        if (opt_.refit_iterations > 0 && !opt_.keep_positions) keep_input(degree, t_count);
+        if (!opt_.keep_positions) keep_input(degree, t_count);
         node_tris_.resize(n);
         for (std::size_t i = 0; i < n; ++i) node_tris_[i].reserve(degree[i]);
         for (std::size_t t = 0; t < t_count; ++t)
@@ -750,6 +752,75 @@ private:
         return q;
     }
 
+    // SimplifyResult::resample_triangle/_weights for every vertex whose node moved: the
+    // nearest input triangle walking from the node (the fit's walk), or, when that one is of
+    // another chart (across a seam), the nearest of the node's own input triangles in the
+    // vertex's chart.
+    void resample(SimplifyResult& out) {
+        const std::size_t v_count = mesh_.vertex_count(), n = node_.size(), t_count = tri_alive_.size();
+        out.resample_triangle.assign(v_count, kNone);
+        out.resample_weights.assign(3 * v_count, 0.0f);
+        const auto& node_of = mesh_.vertex_node();
+        // charts: the caller's vertices joined by its triangles (union-find with path halving)
+        std::vector<std::uint32_t> chart(v_count);
+        for (std::size_t i = 0; i < v_count; ++i) chart[i] = static_cast<std::uint32_t>(i);
+        auto root = [&](std::uint32_t x) {
+            while (chart[x] != x) x = chart[x] = chart[chart[x]];
+            return x;
+        };
+        for (std::size_t t = 0; t < t_count; ++t) {
+            if (!input_alive(t)) continue;
+            const std::uint32_t a = root(caller_tris_[3 * t]);
+            for (int k = 1; k < 3; ++k) {
+                const std::uint32_t b = root(caller_tris_[3 * t + k]);
+                if (a != b) chart[b] = a;
+            }
+        }
+        for (std::size_t i = 0; i < v_count; ++i) chart[i] = root(static_cast<std::uint32_t>(i));
+        // per moved node: its nearest input triangle
+        std::vector<std::uint32_t> near(n, kNone);
+        std::vector<std::array<float, 3>> weight(n);
+        const InputSurface in{*this};
+        const auto ln = static_cast<std::int64_t>(n);
+#pragma omp parallel for schedule(dynamic, 4096)
+        for (std::int64_t i = 0; i < ln; ++i) {
+            const auto x = static_cast<std::uint32_t>(i);
+            // moved as the caller sees it: in float (a move below float's precision is none)
+            const std::array<float, 3> p = to_float(node_[x].pos);
+            if (!node_[x].alive || (p[0] == input_pos_[3 * x] && p[1] == input_pos_[3 * x + 1] &&
+                                    p[2] == input_pos_[3 * x + 2]))
+                continue;
+            double w[3];
+            near[x] = nearest(in, node_[x].pos, 2 * kWalk, [&](auto&&, auto&& expand) { expand(x); }, w);
+            weight[x] = {float(w[0]), float(w[1]), float(w[2])};
+        }
+        for (std::size_t i = 0; i < v_count; ++i) {
+            const std::uint32_t x = node_of[i];
+            std::uint32_t t = near[x];
+            if (t == kNone) continue;
+            std::array<float, 3> w = weight[x];
+            if (chart[caller_tris_[3 * t]] != chart[i]) {  // across a seam: the node's own triangles of i's chart
+                t = kNone;
+                double best = std::numeric_limits<double>::infinity();
+                for (std::uint32_t j = input_first_[x]; j < input_first_[x + 1]; ++j) {
+                    const std::uint32_t c = input_list_[j];
+                    if (chart[caller_tris_[3 * c]] != chart[i]) continue;
+                    double b[3];
+                    const double d = closest_on_triangle(node_[x].pos, in.at(in.node(c, 0)), in.at(in.node(c, 1)),
+                                                         in.at(in.node(c, 2)), b);
+                    if (d < best) best = d, t = c, w = {float(b[0]), float(b[1]), float(b[2])};
+                }
+                if (t == kNone) continue;
+            }
+            out.resample_triangle[i] = t;
+            for (int k = 0; k < 3; ++k) out.resample_weights[3 * i + k] = w[k];
+        }
+    }
+    bool input_alive(std::size_t t) const {
+        const std::uint32_t* c = &input_tri_[3 * t];
+        return c[0] != c[1] && c[1] != c[2] && c[0] != c[2];
+    }
+
     // What stays the same from round to round (the fit moves vertices, never triangles): the
     // live triangles, each node's list of them, every input node's survivor, and the unknowns
     // (the free survivors that are in a triangle) with their index per triangle corner.
@@ -1008,6 +1079,7 @@ private:
     BigVector<D3> fit_normal_;
 
     SimplifyOptions opt_;
+    const std::uint32_t* caller_tris_;  // the caller's triangles (its vertex indices), as given
     Mesh mesh_;
     NodeHeap heap_;
     // what a collapse reads and writes of a node, in one place (a collapse lands in a cold part

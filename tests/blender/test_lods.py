@@ -1,8 +1,9 @@
 """Make LODs (object.facekeep_make_lods) and `detect --lods`: names, triangle counts within
 5 % of the ratio, and what a kept vertex carries over bit for bit (vertex groups, shape-key
-offsets, UVs, a custom attribute); the Armature modifier still deforms the LOD with the same
-pose; re-running replaces the LODs; bad ratios and a missing face group
-are clear errors; the batch flag writes the LODs into the .blend and the glb."""
+offsets, a custom attribute; its UVs where it kept its place, else read where it moved to);
+the Armature modifier still deforms the LOD with the same pose; re-running replaces the LODs;
+bad ratios and a missing face group are clear errors; the batch flag writes the LODs into the
+.blend and the glb."""
 import json
 import math
 import os
@@ -74,6 +75,54 @@ def triangles(me):
     return len(me.loop_triangles)
 
 
+def check_uvs(src, dst, orig):
+    """A LOD corner of a vertex that kept its place has a UV that vertex has in the original; one
+    of a vertex that moved (off UV seams) has the UV of the original surface where it is now
+    (Blender's own BVH nearest point, UVs interpolated there), not its own, which would drag the
+    texture along."""
+    from mathutils import Vector
+    from mathutils.bvhtree import BVHTree
+    from mathutils.geometry import barycentric_transform
+    src_me, dst_me = src.data, dst.data
+    suv = np.empty(len(src_me.loops) * 2, np.float32)
+    src_me.uv_layers[0].data.foreach_get("uv", suv)
+    suv = suv.reshape(-1, 2)
+    svert = np.empty(len(src_me.loops), np.int64)
+    src_me.loops.foreach_get("vertex_index", svert)
+    have = {(int(v), float(u), float(w)) for v, (u, w) in zip(svert, suv)}
+    duv = np.empty(len(dst_me.loops) * 2, np.float32)
+    dst_me.uv_layers[0].data.foreach_get("uv", duv)
+    duv = duv.reshape(-1, 2)
+    dvert = np.empty(len(dst_me.loops), np.int64)
+    dst_me.loops.foreach_get("vertex_index", dvert)
+    sco = np.array([v.co[:] for v in src_me.vertices])
+    dco = np.array([v.co[:] for v in dst_me.vertices])
+    moved = np.any(dco != sco[orig], axis=1)
+    bad = sum((int(orig[v]), float(u), float(w)) not in have for v, (u, w) in zip(dvert, duv) if not moved[v])
+    fkt.check(bad == 0, f"{dst.name}: {bad} corners of unmoved vertices with a UV their vertex never had")
+    src_me.calc_loop_triangles()
+    tree = BVHTree.FromPolygons([Vector(c) for c in sco], [tuple(t.vertices) for t in src_me.loop_triangles])
+    # vertices with one UV in the original (on no seam: the nearest point may be of another
+    # island for a seam vertex's other UVs, and FaceKeep reads each in its own island)
+    one_uv = np.array([len(set(map(tuple, suv[svert == i]))) == 1 for i in range(len(sco))])
+    near, own, count = 0, 0, 0
+    for li, v in enumerate(dvert):
+        if not moved[v] or not one_uv[orig[v]]:
+            continue
+        loc, _, ti, _ = tree.find_nearest(Vector(dco[v]))
+        lt = src_me.loop_triangles[ti]
+        corners = [Vector(sco[i]) for i in lt.vertices]
+        uvs = [Vector((*suv[lp], 0.0)) for lp in lt.loops]
+        want = np.array(barycentric_transform(loc, *corners, *uvs)[:2])
+        mine = suv[svert == orig[v]]  # the UVs the vertex has in the original
+        count += 1
+        near += np.abs(duv[li] - want).max() < 2e-3
+        own += np.abs(mine - want).max(axis=1).min() < 2e-3
+    fkt.check(near >= 0.9 * count, f"{dst.name}: {near} of {count} moved corners off seams read their UV where they "
+                                   f"are now ({own} would with their own)")
+    return count
+
+
 def test_names_counts_and_carried_data():
     arm, head, body = character()
     res = bpy.ops.object.facekeep_make_lods()
@@ -81,6 +130,7 @@ def test_names_counts_and_carried_data():
     coll = bpy.data.collections.get("Armature LODs")
     fkt.check(coll is not None and len(coll.objects) == 6, f"the LOD collection: {[c.name for c in bpy.data.collections]}")
     total = triangles(head.data) + triangles(body.data)
+    checked_uvs = 0
     for k, ratio in enumerate(RATIOS, start=1):
         lods = [bpy.data.objects.get(lod.lod_name(o.name, k)) for o in (head, body)]
         fkt.check(all(lods), f"LOD{k} objects exist: {[o.name for o in bpy.data.objects]}")
@@ -110,21 +160,11 @@ def test_names_counts_and_carried_data():
                 so = offset(src.data, "Puff", len(src.data.vertices))[orig]
                 do = offset(dst.data, "Puff", len(dst.data.vertices))
                 fkt.check(np.abs(so - do).max() < 1e-6, f"{dst.name}: Puff offsets differ by {np.abs(so - do).max()}")
-            # every LOD corner's UV is a UV the same vertex has in the original
-            suv = np.empty(len(src.data.loops) * 2, np.float32)
-            src.data.uv_layers[0].data.foreach_get("uv", suv)
-            svert = np.empty(len(src.data.loops), np.int64)
-            src.data.loops.foreach_get("vertex_index", svert)
-            have = {(int(v), float(u), float(w)) for v, u, w in zip(svert, suv[0::2], suv[1::2])}
-            duv = np.empty(len(dst.data.loops) * 2, np.float32)
-            dst.data.uv_layers[0].data.foreach_get("uv", duv)
-            dvert = np.empty(len(dst.data.loops), np.int64)
-            dst.data.loops.foreach_get("vertex_index", dvert)
-            bad = sum((int(orig[v]), float(u), float(w)) not in have for v, u, w in zip(dvert, duv[0::2], duv[1::2]))
-            fkt.check(bad == 0, f"{dst.name}: {bad} corners with a UV their vertex never had")
+            checked_uvs += check_uvs(src, dst, orig)
             fkt.check(dst.parent == src.parent and any(m.type == 'ARMATURE' and m.object == arm for m in dst.modifiers),
                       f"{dst.name}: parent / Armature modifier not carried")
             fkt.check(write.MODIFIER_NAME not in dst.modifiers and "facekeep" not in dst, f"{dst.name}: FaceKeep data copied")
+    fkt.check(checked_uvs > 0, "no moved vertex off the UV seams to check")  # the head's: hundreds per LOD
     # the face gets more of the head's budget than a plain simplification gives it
     lod3 = bpy.data.objects[lod.lod_name("Head", 3)]
     orig = np.empty(len(lod3.data.vertices), np.int32)

@@ -106,24 +106,20 @@ TEST(Simplify, GridKeepsItsBorder) {
                 EXPECT_TRUE(p[0] == 0 || p[0] == 1 || p[1] == 0 || p[1] == 1) << p[0] << " " << p[1];
 }
 
-// The grid cut at x = 0.5 into two UV islands: the seam's vertices are given twice (left
-// and right copies at one position). The result stays closed along the seam (no edge by
-// position has one triangle except on the square's outline) and no triangle mixes the
-// islands' vertices: the left island's triangles keep left wedges, the right's right ones.
-TEST(Simplify, SeamStaysClosed) {
+// The grid with a bump (so the collapses cost something and the order matters) cut at
+// x = 0.5 into two UV islands: the seam's vertices are given twice (left and right copies at
+// one position); `right` gets the right island's vertices, `right_copy` each seam vertex's copy.
+test::TriMesh seamed_grid(std::set<std::uint32_t>& right, std::map<std::uint32_t, std::uint32_t>& right_copy) {
     auto g = test::grid(10, 10, 0, 1, 0, 1, 0);
-    // a bump so the collapses cost something and the order matters
     for (std::size_t v = 0; v < g.vertex_count(); ++v) {
         const float x = g.positions[3 * v] - 0.5f, y = g.positions[3 * v + 1] - 0.5f;
         g.positions[3 * v + 2] = 0.3f * std::exp(-8.0f * (x * x + y * y));
     }
-    std::map<std::uint32_t, std::uint32_t> right_copy;
     for (int j = 0; j <= 10; ++j) {
         const auto v = static_cast<std::uint32_t>(j * 11 + 5);
         right_copy[v] = static_cast<std::uint32_t>(g.vertex_count());
         g.positions.insert(g.positions.end(), {g.positions[3 * v], g.positions[3 * v + 1], g.positions[3 * v + 2]});
     }
-    std::set<std::uint32_t> right;
     for (std::size_t t = 0; t < g.triangle_count(); ++t) {
         float cx = 0;
         for (int k = 0; k < 3; ++k) cx += g.positions[3 * g.triangles[3 * t + k]] / 3;
@@ -135,6 +131,16 @@ TEST(Simplify, SeamStaysClosed) {
         }
     }
     for (auto [v, copy] : right_copy) right.insert(copy);
+    return g;
+}
+
+// The seamed grid stays closed along the seam (no edge by position has one triangle except
+// on the square's outline) and no triangle mixes the islands' vertices: the left island's
+// triangles keep left wedges, the right's right ones.
+TEST(Simplify, SeamStaysClosed) {
+    std::set<std::uint32_t> right;
+    std::map<std::uint32_t, std::uint32_t> right_copy;
+    auto g = seamed_grid(right, right_copy);
     auto r = run(g, 40);
     EXPECT_LE(r.triangles.size() / 3, 40u);
     for (std::size_t t = 0; t < r.triangles.size(); t += 3) {
@@ -150,6 +156,53 @@ TEST(Simplify, SeamStaysClosed) {
             for (const auto& p : {e.first, e.second})
                 EXPECT_TRUE(p[0] == 0 || p[0] == 1 || p[1] == 0 || p[1] == 1) << "open edge at " << p[0] << " " << p[1];
     }
+}
+
+// A vertex that moved says where on the input it is now, so its UVs can be read there: an
+// input triangle of its own island (never across the seam), barycentric weights that sum to
+// 1, and a point on the input at least as near its new place as its old place is (its old
+// triangles are the walk's start). A vertex that did not move, and every vertex with
+// keep_positions, says nothing.
+TEST(Simplify, MovedVerticesSayWhereTheirCornerDataIsNow) {
+    std::set<std::uint32_t> right;
+    std::map<std::uint32_t, std::uint32_t> right_copy;
+    auto g = seamed_grid(right, right_copy);
+    auto r = run(g, 40);
+    ASSERT_EQ(r.resample_triangle.size(), g.vertex_count());
+    ASSERT_EQ(r.resample_weights.size(), 3 * g.vertex_count());
+    std::size_t moved = 0, seam_moved = 0;
+    for (std::uint32_t v = 0; v < g.vertex_count(); ++v) {
+        const std::array<double, 3> was{g.positions[3 * v], g.positions[3 * v + 1], g.positions[3 * v + 2]};
+        const auto now = at(r, v);
+        const std::uint32_t t = r.resample_triangle[v];
+        if (now == was) {
+            EXPECT_EQ(t, 0xffffffffu) << "vertex " << v << " did not move";
+            continue;
+        }
+        ++moved;
+        seam_moved += right_copy.count(v) ? 1 : 0;
+        ASSERT_LT(t, g.triangle_count()) << "vertex " << v << " moved";
+        double sum = 0, dist_now = 0, dist_was = 0;
+        std::array<double, 3> q{};
+        for (int k = 0; k < 3; ++k) {
+            const float b = r.resample_weights[3 * v + k];
+            EXPECT_GE(b, -1e-6f);
+            sum += b;
+            const std::uint32_t c = g.triangles[3 * t + k];
+            EXPECT_EQ(right.count(c), right.count(v)) << "vertex " << v << " reads across the seam";
+            for (int j = 0; j < 3; ++j) q[j] += b * g.positions[3 * c + j];
+        }
+        EXPECT_NEAR(sum, 1.0, 1e-5);
+        for (int j = 0; j < 3; ++j) {
+            dist_now += (q[j] - now[j]) * (q[j] - now[j]);
+            dist_was += (was[j] - now[j]) * (was[j] - now[j]);
+        }
+        EXPECT_LE(std::sqrt(dist_now), std::sqrt(dist_was) + 1e-6);
+    }
+    EXPECT_GT(moved, 0u);
+    EXPECT_GT(seam_moved, 0u);  // the seam's left copies moved too: their reads stay on the left
+    auto kept = run(g, 40, nullptr, 0.0f, true);
+    for (std::uint32_t t : kept.resample_triangle) EXPECT_EQ(t, 0xffffffffu);
 }
 
 // Two equal bumps on a grid, one of them important: at a third of the triangles the

@@ -62,6 +62,23 @@ def test_refit_moves_only_the_kept_vertices_nearer(fk):
     assert np.array_equal(fit.positions[gone], pos[gone])
 
 
+def test_moved_vertices_say_where_their_uvs_are(fk):
+    """resample_triangle / resample_weights: -1 where a vertex kept its place; where it moved,
+    an input triangle and barycentric weights whose point is on the input, no farther from the
+    new place than the old place is (a UV interpolated there keeps the texture in place)."""
+    pos, tris = sphere(fk, noise=0.02)
+    r = fk.simplify(pos, tris, target_ratio=0.1)
+    t, w = r.resample_triangle, r.resample_weights
+    assert t.dtype == np.int32 and t.shape == (len(pos),) and w.dtype == np.float32 and w.shape == (len(pos), 3)
+    moved = np.any(r.positions != pos, axis=1)
+    assert moved.any() and np.all(t[~moved] == -1) and np.all(t[moved] >= 0)
+    assert np.allclose(w[moved].sum(axis=1), 1, atol=1e-5) and (w[moved] >= -1e-6).all()
+    q = np.einsum("vk,vkj->vj", w[moved], pos[tris[t[moved]]].astype(np.float64))
+    now, was = r.positions[moved].astype(np.float64), pos[moved].astype(np.float64)
+    assert (np.linalg.norm(q - now, axis=1) <= np.linalg.norm(was - now, axis=1) + 1e-6).all()
+    assert np.all(fk.simplify(pos, tris, target_ratio=0.1, keep_positions=True).resample_triangle == -1)
+
+
 def test_plain_is_independent_of_a_zero_importance(fk):
     pos, tris = sphere(fk)
     a = fk.simplify(pos, tris, target_ratio=0.2)

@@ -87,9 +87,9 @@ def _simplified(objects, group_name, triangles):
     (ratio, per_object, stats), = lod.plan_lods(objects, group_name, [min(1.0, triangles / max(total, 1))])
     swapped = []
     for o in objects:
-        w, tri, local, source = per_object[o.name]
+        w, tri, local, source, resample = per_object[o.name]
         if len(tri):
-            me, _ = lod.build_lod_mesh(o, w, tri, local, o.data.name + "_eval_lod", source)
+            me, _ = lod.build_lod_mesh(o, w, tri, local, o.data.name + "_eval_lod", source, resample)
             swapped.append((o, o.data, me))
             o.data = me
 

@@ -110,9 +110,11 @@ def _vertex_group_weights(mesh, count):
     return out
 
 
-def build_lod_mesh(obj, w, triangles, positions, name, source):
+def build_lod_mesh(obj, w, triangles, positions, name, source, resample=None):
     """A new mesh for obj: the wedges' triangles (wedge indices), positions (W, 3) object space,
-    source: the input triangle (index into w.triangles) each one was."""
+    source: the input triangle (index into w.triangles) each one was; resample: (triangle (W,)
+    into w.triangles or -1, barycentric weights (W, 3)): where a wedge that moved reads its UVs
+    (the simplifier's resample_triangle), so that the texture stays where it was on the surface."""
     src = obj.data
     # what Mesh.validate() would remove, removed here first so that every per-corner array below
     # stays aligned with the mesh's corners: triangles with a repeated vertex and repeats of a
@@ -137,11 +139,21 @@ def build_lod_mesh(obj, w, triangles, positions, name, source):
     faces = new_index.reshape(-1, 3)
     me.from_pydata(pos_of_vertex.tolist(), [], faces.tolist())
     src_loops = w.loop[used_wedges]  # the original corner whose data each new corner takes
+    moved = np.zeros(len(used_wedges), bool)
+    if resample is not None and len(src.uv_layers):
+        near = resample[0][used_wedges]
+        moved = near >= 0
+        corner_loops = w.loop[w.triangles[near[moved]]]  # (M, 3): the loops of the triangle read
+        corner_weights = resample[1][used_wedges][moved]
     for layer in src.uv_layers:
         uv = np.empty(len(src.loops) * 2, np.float32)
         layer.data.foreach_get("uv", uv)
+        uv = uv.reshape(-1, 2)
+        corner_uv = uv[src_loops]
+        if moved.any():  # where a moved corner is now on the input surface, its UVs from there
+            corner_uv[moved] = np.einsum("mk,mkj->mj", corner_weights, uv[corner_loops])
         new = me.uv_layers.new(name=layer.name)
-        new.data.foreach_set("uv", uv.reshape(-1, 2)[src_loops].ravel())
+        new.data.foreach_set("uv", corner_uv.ravel())
     if src.uv_layers.active is not None and src.uv_layers.active.name in me.uv_layers:
         me.uv_layers.active = me.uv_layers[src.uv_layers.active.name]
     _copy_attributes(src, me, "POINT", kept)
@@ -222,7 +234,8 @@ def plan_lods(objects, group_name, ratios, factor=None, keep_positions=False, na
     """The LOD triangles of every object at every ratio, one simplification over the whole
     character per ratio (so the budget moves between objects: the eyes, the head, the body).
     Returns [(ratio, {object name: (wedges, triangles (t, 3) wedge indices, positions (W, 3)
-    object space, source triangles)})], plus stats per ratio."""
+    object space, source triangles, resample: (triangle (W,) into w.triangles or -1, weights
+    (W, 3)), where a moved wedge's UVs are read)}, stats)] per ratio."""
     if native is None:
         from .. import _native as native
     factor = core_lod.IMPORTANCE_FACTOR if factor is None else factor
@@ -251,7 +264,10 @@ def plan_lods(objects, group_name, ratios, factor=None, keep_positions=False, na
             local = res.positions[s0:s0 + len(w.positions)].astype(np.float64)
             inv = np.linalg.inv(mw)
             local = (local @ inv[:3, :3].T + inv[:3, 3]).astype(np.float32)
-            per_object[o.name] = (w, res.triangles[mine] - s0, local, res.source[mine] - _tri_offset(parts, i))
+            t0 = _tri_offset(parts, i)
+            near = res.resample_triangle[s0:s0 + len(w.positions)]
+            resample = (np.where(near >= 0, near - t0, -1), res.resample_weights[s0:s0 + len(w.positions)])
+            per_object[o.name] = (w, res.triangles[mine] - s0, local, res.source[mine] - t0, resample)
         plans.append((ratio, per_object, {"triangles": int(len(res.triangles)), "input_triangles": int(len(triangles)),
                                           "error": float(res.error), "seconds": round(seconds, 4)}))
     return plans
@@ -305,10 +321,10 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
     for k, (ratio, per_object, stats) in enumerate(plans, start=1):
         made = []
         for o in objects:
-            w, tri, local, source = per_object[o.name]
+            w, tri, local, source, resample = per_object[o.name]
             if len(tri) == 0:
                 continue
-            me, kept = build_lod_mesh(o, w, tri, local, lod_name(o.name, k), source)
+            me, kept = build_lod_mesh(o, w, tri, local, lod_name(o.name, k), source, resample)
             lod = o.copy()
             lod.data = me
             lod.name = lod_name(o.name, k)

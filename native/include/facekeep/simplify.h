@@ -2,10 +2,11 @@
 //
 // A collapse u -> v removes vertex u; v survives with its own attributes, so the result keeps
 // a subset of the caller's vertices and every per-vertex value of a kept vertex (groups, skin
-// weights, shape keys, colours, the UVs of its corners) survives exactly; only its position
-// may move (to where the quadric error is least, as Blender's Decimate places it; with
+// weights, shape keys, colours) survives exactly; only its position may move (to where the
+// quadric error is least, as Blender's Decimate places it, then by the fit; with
 // keep_positions every vertex stays where it was). The result is a list of triangles over
-// the caller's vertex indices and every vertex's position.
+// the caller's vertex indices, every vertex's position, and for a vertex that moved where
+// on the input its corners' UVs are to be read (resample_triangle: a texture stays in place).
 //
 // Topology works on welded positions (the Mesh weld), so a UV seam or a material border
 // does not cut the surface apart; the caller's vertices at one position are that node's
@@ -70,6 +71,15 @@ struct SimplifyResult {
     std::size_t collapses = 0;             // collapses made
     float error = 0.0f;                    // largest collapse error made (world units)
     std::size_t input_triangles = 0;       // triangles taken as input (degenerate ones dropped)
+    // Where the corner data (UVs) of a vertex that moved belongs now: the input triangle
+    // nearest its new position among those of its own chart (the triangles connected to it
+    // through shared caller vertices: with vertices split at UV seams, its UV island) and the
+    // barycentric weights of that point, so the caller can read its UVs there (the texture
+    // then stays where it was on the surface; a moved vertex with its own UVs drags the texture
+    // along: the victim's face close-up, textured, at ratio 0.1 measured 1 - SSIM 1.14x plain
+    // Decimate's). kNone for a vertex that did not move or is not in the result.
+    std::vector<std::uint32_t> resample_triangle;  // #V
+    std::vector<float> resample_weights;           // #V by 3
 };
 
 // positions:  #V by 3 floats, world units, finite, V >= 1.
