@@ -55,4 +55,5 @@ page = open(os.path.join(out, "report.html")).read()
 text = re.sub(r"data:image/png;base64,[A-Za-z0-9+/=]*", "", page).replace("http://www.w3.org/2000/svg", "")
 fkt.check(page.count("data:image/png;base64,") >= 8 and "<svg" in page and "http" not in text,
           "report.html is self-contained with pictures and a plot")
+fkt.check(", untextured</b>" in page and ", textured</b>" in page, "report.html shows both close-up strips")
 fkt.done()

@@ -109,14 +109,14 @@ def _measure(objects, pos, inside, height, renderer=None, closeup=None, original
            "body_error": rep.error_stats(d[~inside], height)}
     if features is not None and features.any():
         out["features_error"] = rep.error_stats(d[features], height)
-    image = None
+    image = tex = None
     if renderer is not None:
         image = renderer.render(FRONT, "shading", closeup).image
         out["face_image_error"] = round(1.0 - ssim(original[crop], image[crop]), 4)
         if textured is not None:
             tex = renderer.render(FRONT, "realistic", closeup).image
             out["face_image_error_textured"] = round(1.0 - ssim(textured[crop], tex[crop]), 4)
-    return out, image
+    return out, image, tex
 
 
 def _heat_image(objects, weights_per_object, renderer, pos, box):
@@ -151,7 +151,7 @@ def evaluate_sample(name, entry, path, settings, ratios):
            "views": result.metrics.views, "seconds": round(time.perf_counter() - t0, 2),
            "biased_max_score": result.metrics.biased_max_score, "timings": result.timings}
     sample = {"name": name, "title": entry.get("title", name), "detection": det, "ratios": [], "height": height}
-    pictures = {"closeups": {}}
+    pictures = {"closeups": {}, "closeups_textured": {}}
     shown = scene_io.rendered_objects(bpy.context)
     # the pictures at 384 px: enough for SSIM of the face, a third of the time of 512 (user's other settings kept)
     with BlenderRenderer(shown, pos, dataclasses.replace(settings, resolution=384), bake=False) as renderer:
@@ -169,7 +169,7 @@ def evaluate_sample(name, entry, path, settings, ratios):
         crop = _crop(original, box, original.image.shape)
         for ratio in ratios:
             row = {"ratio": ratio}
-            imgs = [original.image]
+            imgs, imgs_tex = [original.image], [textured]
             for mode in ("plain", "facekeep", "simplifier"):
                 t = time.perf_counter()
                 if mode == "simplifier":  # at the triangle count plain Decimate reached
@@ -177,12 +177,13 @@ def evaluate_sample(name, entry, path, settings, ratios):
                 else:
                     remove = _decimate(objects, mode, ratio, settings, height)
                 try:
-                    row[mode], img = _measure(objects, pos, inside, height, renderer, closeup, original.image, crop,
-                                              features, textured)
+                    row[mode], img, tex = _measure(objects, pos, inside, height, renderer, closeup, original.image,
+                                                   crop, features, textured)
                 finally:
                     remove()
                 row[mode]["seconds"] = round(time.perf_counter() - t, 3)
                 imgs.append(img)
+                imgs_tex.append(tex)
             p = row["plain"]
             for mode, prefix in (("facekeep", ""), ("simplifier", "simplifier_")):
                 k = row[mode]
@@ -197,6 +198,7 @@ def evaluate_sample(name, entry, path, settings, ratios):
                     row[f"{prefix}image_ratio"] = round(k["face_image_error"] / p["face_image_error"], 4)
             sample["ratios"].append(row)
             pictures["closeups"][ratio] = imgs
+            pictures["closeups_textured"][ratio] = imgs_tex
         sample["verdict"] = verdict(sample["ratios"])
         # the mapping's trade-off: face against body error for several strengths at one ratio
         ratio = 0.1 if 0.1 in ratios else ratios[len(ratios) // 2]
@@ -205,7 +207,7 @@ def evaluate_sample(name, entry, path, settings, ratios):
         for strength in STRENGTHS:
             remove = _decimate(objects, "facekeep", ratio, settings, height, strength)
             try:
-                m, _ = _measure(objects, pos, inside, height)
+                m, _, _ = _measure(objects, pos, inside, height)
             finally:
                 remove()
             rows.append({"strength": strength, "face_error": m["face_error"]["mean"],

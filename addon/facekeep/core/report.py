@@ -107,7 +107,8 @@ def _f(x, digits=4):
 
 def render_html(report, pictures):
     """report: the evaluation's report.json data; pictures: per sample name a dict with
-    'heat' (image), 'closeups' {ratio: (original, plain, facekeep)}."""
+    'heat' (image), 'closeups' and 'closeups_textured' {ratio: (original, plain, FaceKeep Decimate,
+    FaceKeep simplifier)}."""
     parts = ["<!doctype html><html><head><meta charset='utf-8'><title>FaceKeep evaluation</title>"
              f"<style>{CSS}</style></head><body><h1>FaceKeep evaluation</h1>",
              "<p>Every sample is reduced three ways at each ratio: Blender's Decimate modifier (Collapse) "
@@ -168,10 +169,14 @@ def render_html(report, pictures):
                          f"<td>{_f(row['body_ratio'], 3)}</td></tr>")
             t.append("</table>")
             parts.extend(t)
-        for ratio, imgs in sorted(pics.get("closeups", {}).items(), reverse=True):
-            parts.append(f"<div><b>ratio {ratio:g}</b><br>")
-            for label, img in zip(("original", "plain Decimate", "FaceKeep Decimate", "FaceKeep simplifier"), imgs):
-                parts.append(f"<figure><img src='{data_uri(img)}' width='220'><figcaption>{label}</figcaption></figure>")
-            parts.append("</div>")
+        for key, kind in (("closeups", "untextured"), ("closeups_textured", "textured")):
+            for ratio, imgs in sorted(pics.get(key, {}).items(), reverse=True):
+                parts.append(f"<div><b>ratio {ratio:g}, {kind}</b><br>")
+                for label, img in zip(("original", "plain Decimate", "FaceKeep Decimate", "FaceKeep simplifier"),
+                                      imgs):
+                    if img is not None:
+                        parts.append(f"<figure><img src='{data_uri(img)}' width='220'><figcaption>{label}"
+                                     "</figcaption></figure>")
+                parts.append("</div>")
     parts.append("</body></html>")
     return "\n".join(parts)
