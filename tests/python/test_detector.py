@@ -152,6 +152,22 @@ def test_hybrid_closeups_search_only_large_faces(fk, face_image):
     assert thesis.closeup is thesis
 
 
+def test_hybrid_closeups_run_the_short_range_model(fk):
+    """A close-up's face fills the frame: HYBRID runs BlazeFace FRONT there (with the cascades),
+    not BACK, which the sampling views and the up-axis probe (landmark_detector) keep; with BACK
+    alone, BACK stays in the close-ups."""
+    from facekeep.core import detectors
+    from facekeep.core.settings import Settings
+    both = detectors.Sources(fk, Settings(detector="HYBRID", cnn_model="BOTH"))
+    cnn = lambda parts: sorted(both.names[first] for first, det in parts if isinstance(det, fk.BlazeFace))  # noqa: E731
+    if cnn(both.parts) != ["blazeface-back", "blazeface-front"]:
+        pytest.skip("BlazeFace models not fetched")
+    assert cnn(both.closeup.parts) == ["blazeface-front"]
+    assert cnn(both.landmark_detector.parts) == ["blazeface-back", "blazeface-front"]
+    back = detectors.Sources(fk, Settings(detector="HYBRID", cnn_model="BACK"))
+    assert [back.names[f] for f, det in back.closeup.parts if isinstance(det, fk.BlazeFace)] == ["blazeface-back"]
+
+
 def test_detectors_load_in_the_background_and_a_bad_file_is_reported_at_first_use(fk, tmp_path):
     """Sources loads its detectors on a second thread; the first use waits for all of them, and
     a cascade that does not load is a FaceKeepError naming it (before any image is detected),

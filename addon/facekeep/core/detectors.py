@@ -90,7 +90,7 @@ class Sources:
                     loads.append((len(self.names), _load(fk.BlazeFace, path)))
                     self.names.append("blazeface-" + model.lower())
         self._loading = (loads, settings.detector == "HYBRID")
-        self._parts = self._closeup_parts = self._closeup = None
+        self._parts = self._closeup_parts = self._closeup = self._cnn = None
         self._error = None  # a detector that did not load: raised at every use
 
     def _ready(self):
@@ -122,7 +122,12 @@ class Sources:
         self._parts = cnn if hybrid else cascades + cnn
         # HYBRID's close-ups frame the found face (its region fills 2/3 of the frame): the
         # cascades that join there skip the scales of faces smaller than CLOSEUP_MIN_FACE
-        self._closeup_parts = [(first, LargeFaces(det)) for first, det in cascades] + cnn if hybrid else self._parts
+        # the close-up's face fills the frame: the short-range model's domain (FRONT, 128 px);
+        # the full-range one (BACK, for faces small in the frame) cost 10 of a close-up's 19 ms
+        # and found nothing more on the samples (precision and recall within 0.02 either way)
+        close_cnn = [(first, det) for first, det in cnn if self.names[first] != "blazeface-back"] or cnn
+        self._closeup_parts = [(first, LargeFaces(det)) for first, det in cascades] + close_cnn if hybrid else self._parts
+        self._cnn = cnn
         # the detector for close-up views: this one, or with the cascades added (HYBRID)
         self._closeup = self._subset(self._closeup_parts) if hybrid else self
 
@@ -148,6 +153,7 @@ class Sources:
         sub._loading = sub._error = None
         sub._parts, sub._closeup_parts, sub.names, sub.warnings, sub._cnn_type = \
             parts, parts, self.names, [], self._cnn_type
+        sub._cnn = [(first, det) for first, det in parts if isinstance(det, self._cnn_type)]
         sub._closeup = sub
         return sub
 
@@ -155,8 +161,8 @@ class Sources:
     def landmark_detector(self):
         """The parts that give landmarks (BlazeFace), as one detector, or None: the up-axis probe
         needs only them."""
-        parts = [(first, det) for first, det in self.closeup_parts if isinstance(det, self._cnn_type)]
-        return self._subset(parts) if parts else None
+        self._ready()
+        return self._subset(self._cnn) if self._cnn else None
 
     def detect(self, image):
         boxes, source, landmarks = [], [], []
