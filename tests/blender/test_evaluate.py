@@ -46,6 +46,7 @@ for name in ("makehuman", "victim"):
               f"< FaceKeep Decimate's {keep['body_error']['mean']:.3g}")
     fkt.check("features_error" in simp and "face_image_error_textured" in simp and s.get("verdict"),
               f"{name}: eyes-nose-mouth error, textured image error and the verdict are reported")
+    fkt.check("on the textured close-ups" in s.get("verdict", ""), f"{name}: the verdict reads the textured strip too")
 neg = samples["mrfixit"]["detection"]
 fkt.check(neg["status"] == "no_face" or neg["confidence"] < 0.25,
           f"mrfixit: no face, or confidence below 0.25 ({neg['status']}, {neg['confidence']})")

@@ -223,23 +223,39 @@ def evaluate_sample(name, entry, path, settings, ratios):
 LABELS = {"plain": "plain Decimate", "facekeep": "FaceKeep-driven Decimate", "simplifier": "FaceKeep's simplifier"}
 
 
+def _pick(row, key):
+    """The LOD whose face close-up (row[mode][key], 1 - SSIM) is nearest the original among those
+    whose body error stays within 1.5x plain's (all, if none does): (pick, the modes ranked, why)."""
+    plain_body = row["plain"]["body_error"]["mean"]
+    ranked = sorted(LABELS, key=lambda m: row[m][key])
+    fair = [m for m in ranked if plain_body <= 0 or row[m]["body_error"]["mean"] <= 1.5 * plain_body]
+    pick = (fair or ranked)[0]
+    why = ("its face close-up is nearest the original" if pick == ranked[0] else
+           "the nearest face close-up among the LODs whose body error stays within 1.5x plain's")
+    return pick, ranked, why
+
+
 def verdict(rows):
     """One sentence: which LOD a person would pick at the lowest ratio, by a stated rule: the
     face close-up closest to the original (1 - SSIM, untextured), unless it costs the body more
-    than 1.5x plain's error, then the next."""
+    than 1.5x plain's error, then the next; and the same rule on the textured close-ups (what a
+    player sees of a textured character), where they differ."""
     if not rows:
         return ""
     row = min(rows, key=lambda r: r["ratio"])
     plain_body = row["plain"]["body_error"]["mean"]
-    ranked = sorted(LABELS, key=lambda m: row[m]["face_image_error"])
-    fair = [m for m in ranked if plain_body <= 0 or row[m]["body_error"]["mean"] <= 1.5 * plain_body]
-    pick = (fair or ranked)[0]
+    pick, ranked, why = _pick(row, "face_image_error")
     others = ", ".join(f"{LABELS[m]} {row[m]['face_image_error']:.3f}" for m in ranked if m != pick)
     body = row[pick]["body_error"]["mean"] / plain_body if plain_body > 0 else 1.0
-    why = ("its face close-up is nearest the original" if pick == ranked[0] else
-           "the nearest face close-up among the LODs whose body error stays within 1.5x plain's")
-    return (f"At ratio {row['ratio']:g} a person would pick {LABELS[pick]}: {why} "
-            f"(1 - SSIM {row[pick]['face_image_error']:.3f}; {others}), for {body:.2f}x plain's body error.")
+    out = (f"At ratio {row['ratio']:g} a person would pick {LABELS[pick]}: {why} "
+           f"(1 - SSIM {row[pick]['face_image_error']:.3f}; {others}), for {body:.2f}x plain's body error")
+    key = "face_image_error_textured"
+    if all(key in row[m] for m in LABELS):
+        tex, ranked, _ = _pick(row, key)
+        others = ", ".join(f"{LABELS[m]} {row[m][key]:.3f}" for m in ranked if m != tex)
+        out += (f"; on the textured close-ups, {LABELS[tex]}" + (" too" if tex == pick else "") +
+                f" (1 - SSIM {row[tex][key]:.3f}; {others})")
+    return out + "."
 
 
 def run_evaluate(args):
