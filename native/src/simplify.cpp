@@ -800,17 +800,14 @@ private:
             if (t == kNone) continue;
             std::array<float, 3> w = weight[x];
             if (chart[caller_tris_[3 * t]] != chart[i]) {  // across a seam: the node's own triangles of i's chart
-                t = kNone;
-                double best = std::numeric_limits<double>::infinity();
-                for (std::uint32_t j = input_first_[x]; j < input_first_[x + 1]; ++j) {
-                    const std::uint32_t c = input_list_[j];
-                    if (chart[caller_tris_[3 * c]] != chart[i]) continue;
-                    double b[3];
-                    const double d = closest_on_triangle(node_[x].pos, in.at(in.node(c, 0)), in.at(in.node(c, 1)),
-                                                         in.at(in.node(c, 2)), b);
-                    if (d < best) best = d, t = c, w = {float(b[0]), float(b[1]), float(b[2])};
-                }
+                double b[3];
+                t = nearest(in, node_[x].pos, 0, [&](auto&& consider, auto&&) {
+                    in.around(x, [&](std::uint32_t c) {
+                        if (chart[caller_tris_[3 * c]] == chart[i]) consider(c);
+                    });
+                }, b);
                 if (t == kNone) continue;
+                w = {float(b[0]), float(b[1]), float(b[2])};
             }
             out.resample_triangle[i] = t;
             for (int k = 0; k < 3; ++k) out.resample_weights[3 * i + k] = w[k];

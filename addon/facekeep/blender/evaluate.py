@@ -225,14 +225,16 @@ LABELS = {"plain": "plain Decimate", "facekeep": "FaceKeep-driven Decimate", "si
 
 def _pick(row, key):
     """The LOD whose face close-up (row[mode][key], 1 - SSIM) is nearest the original among those
-    whose body error stays within 1.5x plain's (all, if none does): (pick, the modes ranked, why)."""
+    whose body error stays within 1.5x plain's (all, if none does): (pick, why, the others'
+    numbers as text)."""
     plain_body = row["plain"]["body_error"]["mean"]
     ranked = sorted(LABELS, key=lambda m: row[m][key])
     fair = [m for m in ranked if plain_body <= 0 or row[m]["body_error"]["mean"] <= 1.5 * plain_body]
     pick = (fair or ranked)[0]
     why = ("its face close-up is nearest the original" if pick == ranked[0] else
            "the nearest face close-up among the LODs whose body error stays within 1.5x plain's")
-    return pick, ranked, why
+    others = ", ".join(f"{LABELS[m]} {row[m][key]:.3f}" for m in ranked if m != pick)
+    return pick, why, others
 
 
 def verdict(rows):
@@ -244,15 +246,13 @@ def verdict(rows):
         return ""
     row = min(rows, key=lambda r: r["ratio"])
     plain_body = row["plain"]["body_error"]["mean"]
-    pick, ranked, why = _pick(row, "face_image_error")
-    others = ", ".join(f"{LABELS[m]} {row[m]['face_image_error']:.3f}" for m in ranked if m != pick)
+    pick, why, others = _pick(row, "face_image_error")
     body = row[pick]["body_error"]["mean"] / plain_body if plain_body > 0 else 1.0
     out = (f"At ratio {row['ratio']:g} a person would pick {LABELS[pick]}: {why} "
            f"(1 - SSIM {row[pick]['face_image_error']:.3f}; {others}), for {body:.2f}x plain's body error")
     key = "face_image_error_textured"
     if all(key in row[m] for m in LABELS):
-        tex, ranked, _ = _pick(row, key)
-        others = ", ".join(f"{LABELS[m]} {row[m][key]:.3f}" for m in ranked if m != tex)
+        tex, _, others = _pick(row, key)
         out += (f"; on the textured close-ups, {LABELS[tex]}" + (" too" if tex == pick else "") +
                 f" (1 - SSIM {row[tex][key]:.3f}; {others})")
     return out + "."

@@ -121,10 +121,10 @@ class Sources:
         hybrid = hybrid and bool(cnn)
         self._parts = cnn if hybrid else cascades + cnn
         # HYBRID's close-ups frame the found face (its region fills 2/3 of the frame): the
-        # cascades that join there skip the scales of faces smaller than CLOSEUP_MIN_FACE
-        # the close-up's face fills the frame: the short-range model's domain (FRONT, 128 px);
-        # the full-range one (BACK, for faces small in the frame) cost 10 of a close-up's 19 ms
-        # and found nothing more on the samples (precision and recall within 0.02 either way)
+        # cascades that join there skip the scales of faces smaller than CLOSEUP_MIN_FACE, and
+        # of BlazeFace only the short-range model runs (FRONT, 128 px); the full-range one
+        # (BACK, for faces small in the frame) cost 10 of a close-up's 19 ms and found nothing
+        # more on the samples (precision and recall within 0.02 either way)
         close_cnn = [(first, det) for first, det in cnn if self.names[first] != "blazeface-back"] or cnn
         self._closeup_parts = [(first, LargeFaces(det)) for first, det in cascades] + close_cnn if hybrid else self._parts
         self._cnn = cnn
