@@ -34,6 +34,8 @@ def one(blender, path, options):
                 report = json.load(f)
         except OSError:
             raise SystemExit(f"{path}: no report (exit {proc.returncode}): {proc.stderr[-500:]}")
+    if "seconds" not in report:  # the file did not load (a sample name that is not in --samples-dir)
+        raise SystemExit(f"{path}: {report.get('status')}: {report.get('message')}")
     s = report["seconds"]
     row = {"status": report["status"], "renders": report["renders"], "wall": wall,
            "startup": s.get("blender_startup") or 0.0, "render": s["render"] + s.get("render_setup", 0.0),
