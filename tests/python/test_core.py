@@ -380,6 +380,25 @@ def test_auto_up_axis_probes_only_when_level_0_does_not_say_z(fk):
     assert np.abs(w_up - w_lying).max() < 0.05
 
 
+def test_an_up_axis_from_boxes_that_are_not_a_face_is_not_reported_as_found(fk):
+    """A character lying on its back whose 'face' only one direction sees (the probe's, head-on):
+    the probe's landmarks choose +Y, but one direction never makes a face, so nothing confirms
+    the axis: the report says it was not found, and why."""
+    lie = np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], float)
+    pos, tris, is_head, is_face = character()
+    pos = (pos.astype(np.float64) @ lie.T).astype(np.float32)
+    oracle = LandmarkOracle(lie, field=0.999)
+    det = Detection(Settings(passes=("shading",), refine=False), pos, tris, detector=oracle)
+    renderer = FakeRenderer(det.frame_points)
+    oracle.renderer = renderer
+    list(det.run(renderer))
+    r = det.result
+    assert det.up_found and r.metrics.up_axis == "Y"  # the probe's choice, used for the views
+    assert r.status == "no_face" and not r.metrics.up_axis_detected
+    assert any("up axis Y" in w and "not confirmed" in w for w in r.metrics.warnings), r.metrics.warnings
+    assert "not confirmed" in r.message
+
+
 def test_a_face_seen_from_few_of_the_directions_that_face_it_is_doubted(fk):
     """Confidence counts the sampling directions within 60 degrees of the face direction that
     found it: a 'face' found only almost head-on (as the goggled Mr. Fixit's) scores lower."""

@@ -85,7 +85,7 @@ class Metrics:
     outlier_vertices: int        # stray vertices far outside the model (ignored)
     warnings: list
     up_axis: str                 # the up axis the run used (found from the landmarks when AUTO)
-    up_axis_detected: bool       # True when AUTO found it
+    up_axis_detected: bool       # True when AUTO found it (never without a face)
     probe_renders: int           # AUTO: the images of the up-axis probe
     landmarks: dict              # name -> {position [x, y, z], vertex, views}: BlazeFace's, on the face
     landmark_views: int          # directions whose landmarks landed on the face region
@@ -603,6 +603,13 @@ class Detection:
                        f"({len(self.boxes)} boxes, {agree_dirs} agreeing directions)")
         if status == "no_face":
             weights = np.zeros_like(weights)
+            if self.up_found:
+                # the axis came from landmarks of boxes that, all together, are not a face
+                # (Mr. Fixit's goggles): nothing confirms it
+                metrics.up_axis_detected = False
+                self.warnings.append(f"no face, so the up axis {self.settings.up_axis} that the detector's "
+                                     "landmarks suggested is not confirmed")
+                metrics.warnings = list(self.warnings)
         if self.warnings:
             message += "; warning: " + "; ".join(self.warnings)
         self.timings["postprocess"] += time.perf_counter() - t
