@@ -266,6 +266,48 @@ def test_bad_input_is_a_clear_error():
     fkt.check(not any("_LOD" in o.name for o in bpy.data.objects), "LODs made anyway")
 
 
+def test_hostile_meshes_are_clear_errors_or_lods():
+    """An object scaled to 0 and one with a NaN vertex stop Make LODs with an error naming the
+    object (a LinAlgError / the native ValueError before), leaving no LOD and the input as it
+    was; one triangle at 0.5 keeps its triangle; a two-triangle card the shared budget leaves
+    nothing at 0.02 is listed as dropped, and the others still get their LODs."""
+    for case in ("zero scale", "nan"):
+        bpy.ops.wm.read_homefile(use_empty=True)
+        fkt.register()
+        bpy.ops.mesh.primitive_uv_sphere_add(segments=16, ring_count=8)
+        obj = bpy.context.active_object
+        obj.name = "Odd"
+        obj.vertex_groups.new(name="FaceKeep")
+        if case == "zero scale":
+            obj.scale = (1.0, 0.0, 1.0)
+        else:
+            obj.data.vertices[3].co = (float("nan"), 0.0, 0.0)
+        bpy.context.view_layer.update()
+        before = len(obj.data.vertices)
+        fkt.check(cancelled_with("Odd: "), f"{case}: a clear error naming the object")
+        fkt.check(not any("_LOD" in o.name for o in bpy.data.objects), f"{case}: LODs made anyway")
+        fkt.check(len(obj.data.vertices) == before and "FaceKeep" in obj.vertex_groups, f"{case}: the input changed")
+    bpy.ops.wm.read_homefile(use_empty=True)
+    fkt.register()
+    me = bpy.data.meshes.new("One")
+    me.from_pydata([(0, 0, 0), (1, 0, 0), (0, 1, 0)], [], [(0, 1, 2)])
+    one = bpy.data.objects.new("One", me)
+    bpy.context.collection.objects.link(one)
+    report = lod.make_lods(bpy.context, [one], (0.5,), "FaceKeep")
+    fkt.check(report["ratios"][0]["objects"] == ["One_LOD1"] and len(bpy.data.objects["One_LOD1"].data.polygons) == 1,
+              f"one triangle at 0.5: {report['ratios']}")
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=64, ring_count=32)
+    body = bpy.context.active_object
+    body.name = "Body"
+    bpy.ops.mesh.primitive_plane_add(size=0.1, location=(0, -1.2, 0))
+    card = bpy.context.active_object
+    card.name = "Card"
+    report = lod.make_lods(bpy.context, [body, card], (0.5, 0.02), "FaceKeep")
+    r1, r2 = report["ratios"]
+    fkt.check(r1["objects"] == ["Body_LOD1", "Card_LOD1"] and r1["dropped"] == [], f"at 0.5: {r1}")
+    fkt.check(r2["objects"] == ["Body_LOD2"] and r2["dropped"] == ["Card"], f"at 0.02: {r2}")
+
+
 def test_batch_flag():
     with tempfile.TemporaryDirectory() as tmp:
         src = os.path.join(fkt.SAMPLES, "victim.blend")

@@ -243,6 +243,7 @@ def plan_lods(objects, group_name, ratios, factor=None, keep_positions=False, na
     for o in objects:
         w = wedges(o.data)
         mw = np.array(o.matrix_world, np.float64)
+        _check_input(o, w, mw)
         world.append((w.positions @ mw[:3, :3].T + mw[:3, 3]).astype(np.float32))
         tris.append(w.triangles + start)
         faces.append(write.group_weights(o, group_name)[w.vertex])
@@ -254,8 +255,13 @@ def plan_lods(objects, group_name, ratios, factor=None, keep_positions=False, na
     plans = []
     for ratio in ratios:
         t = time.perf_counter()
-        res = native.simplify(positions, triangles, importance, target_triangles=int(round(ratio * len(triangles))),
-                              importance_factor=factor, keep_positions=keep_positions)
+        # at least one triangle: a ratio of a tiny mesh (0.5 of one triangle) keeps it, as Decimate does
+        target = max(1, int(round(ratio * len(triangles))))
+        try:
+            res = native.simplify(positions, triangles, importance, target_triangles=target,
+                                  importance_factor=factor, keep_positions=keep_positions)
+        except ValueError as exc:  # what the checks above cannot see (e.g. a world position out of range)
+            raise FaceKeepError(f"the character's meshes cannot be simplified: {exc}") from None
         seconds = time.perf_counter() - t
         per_object = {}
         owner = np.searchsorted([p[2] for p in parts], res.triangles[:, 0], side="right") - 1
@@ -271,6 +277,19 @@ def plan_lods(objects, group_name, ratios, factor=None, keep_positions=False, na
         plans.append((ratio, per_object, {"triangles": int(len(res.triangles)), "input_triangles": int(len(triangles)),
                                           "error": float(res.error), "seconds": round(seconds, 4)}))
     return plans
+
+
+def _check_input(obj, w, mw):
+    """What would stop the LOD of obj, as a clear error naming it: vertices that are not finite
+    numbers, a transform that cannot be undone (a scale of 0 flattens the object: its LOD could
+    not be put back in its own space)."""
+    bad = ~np.isfinite(w.positions).all(axis=1)
+    if bad.any():
+        raise FaceKeepError(f"{obj.name}: {int(bad.sum())} vertices have non-finite (NaN or infinite) coordinates; "
+                            "fix them before making LODs")
+    if not np.isfinite(mw).all() or abs(np.linalg.det(mw[:3, :3])) <= 1e-12 * max(np.abs(mw[:3, :3]).max(), 1e-300) ** 3:
+        raise FaceKeepError(f"{obj.name}: its transform has a scale of 0 (or is not finite), so its LOD cannot be "
+                            "placed back on it; fix or apply the scale first")
 
 
 def _tri_offset(parts, i):
@@ -304,7 +323,9 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
     """`<object>_LOD<k>` for every character object and ratio (k = 1.. in the order given), in
     the collection '<character> LODs' (the top parent of the first object); existing LODs of these objects are replaced. The
     objects need the face group (run Detect Face first); an object without it gets LODs of
-    a plain simplification. Returns a report {ratio: {...}, objects: [names]}."""
+    a plain simplification. Returns a report {ratios: [{ratio, level, objects made, dropped
+    (objects the budget left no triangle: no LOD of them at that ratio), triangles, ...}],
+    objects: [names]}. Nothing changes when it raises (bad input is checked first)."""
     ratios = tuple(ratios)
     objects = [o for o in objects if o.type == 'MESH' and len(o.data.polygons)]
     if not objects:
@@ -319,10 +340,11 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
     coll = lod_collection(context, root.name)
     report = {"ratios": [], "objects": []}
     for k, (ratio, per_object, stats) in enumerate(plans, start=1):
-        made = []
+        made, dropped = [], []
         for o in objects:
             w, tri, local, source, resample = per_object[o.name]
-            if len(tri) == 0:
+            if len(tri) == 0:  # the budget left it nothing (a small open card, at a low ratio)
+                dropped.append(o.name)
                 continue
             me, kept = build_lod_mesh(o, w, tri, local, lod_name(o.name, k), source, resample)
             lod = o.copy()
@@ -355,6 +377,6 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
             made.append(lod.name)
             if progress:
                 progress(k, len(plans))
-        report["ratios"].append({"ratio": ratio, "level": k, "objects": made, **stats})
+        report["ratios"].append({"ratio": ratio, "level": k, "objects": made, "dropped": dropped, **stats})
     report["objects"] = [o.name for o in objects]
     return report
