@@ -4,7 +4,9 @@
   front (the MakeHuman fixture render as the texture, 8 vertices, no facial geometry) must be
   found and weighted on the face it is painted on, with its landmarks on that face;
 - a hat brim over the eyes (a thin disc just above the MakeHuman eyes, part of the
-  character): the face keeps its weights, the brim gets little.
+  character): the face keeps its weights, the brim gets little;
+- a head whose faces point inward (flipped normals, as one UFO:AI civilian head is wound):
+  weighted as the same head wound outward, not on the back of the head.
 """
 import math
 import os
@@ -110,6 +112,32 @@ def test_a_hat_brim_over_the_eyes():
     fkt.check(kept >= 0.8, f"the face keeps its weights under the brim ({kept:.3f} of the w >= 0.5 set)")
     fkt.check(w_brim.mean() < 0.25 * w_face[core].mean(),
               f"the brim gets little (mean {w_brim.mean():.3f} vs the face's {w_face[core].mean():.3f})")
+
+
+def test_an_inside_out_head():
+    """The renders cull back faces, so an inside-out head showed the inside of its far side:
+    the face seen through the back of the head, its weights cast onto the back (UFO:AI's
+    civilians/female/head03a). The render copy is turned outward; the object is not."""
+    fkt.open_sample("ufoai_male_head")
+    objects = [o for o in bpy.context.scene.objects if o.type == 'MESH']
+    base = DetectJob(bpy.context, Settings(), objects=objects).run(report=lambda m: None)
+    fkt.check(base.status == "ok", f"the head as built: {base.message}")
+    from facekeep.blender.render import inside_out, turn_outward
+    for o in objects:  # as a mirrored export: faces and custom normals point inward
+        turn_outward(o.data)
+        fkt.check(inside_out(o.data), f"{o.name} is inside out now")
+    winding = [tuple(p.vertices) for p in objects[0].data.polygons[:20]]
+    result = DetectJob(bpy.context, Settings(), objects=objects).run(report=lambda m: None)
+    fkt.check(result.status == "ok", f"the head inside out: {result.message}")
+    fkt.check("point inward" in result.message, f"the run says the faces point inward: {result.message}")
+    pos = np.concatenate([np.array([v.co[:] for v in o.data.vertices]) for o in objects])
+    front = pos[:, 1] < np.median(pos[:, 1])  # the face looks toward -Y
+    share = float(result.weights[front].sum() / max(result.weights.sum(), 1e-9))
+    fkt.check(share > 0.9, f"the weights lie on the front half of the head ({share:.3f})")
+    core = base.weights >= 0.5
+    kept = float(((result.weights >= 0.5) & core).sum() / max(core.sum(), 1))
+    fkt.check(kept >= 0.8, f"the face keeps its weights ({kept:.3f} of the outward head's w >= 0.5 set)")
+    fkt.check([tuple(p.vertices) for p in objects[0].data.polygons[:20]] == winding, "the object's faces changed")
 
 
 fkt.run_tests(dict(globals()))

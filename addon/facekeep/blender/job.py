@@ -32,6 +32,7 @@ class DetectJob:
     def start(self):
         t = time.perf_counter()
         self.renderer.open()
+        self.detection.warnings += self.renderer.warnings
         self.setup_seconds = time.perf_counter() - t
         self.steps = self.detection.run(self.renderer)
 

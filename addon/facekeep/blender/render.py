@@ -10,6 +10,7 @@ import os
 import sys
 import tempfile
 
+import bmesh
 import bpy
 import numpy as np
 from mathutils import Matrix, Vector
@@ -62,6 +63,67 @@ def _unique(collection, base):
     return name
 
 
+def _mesh_arrays(me):
+    me.calc_loop_triangles()
+    co = np.empty(len(me.vertices) * 3, np.float64)
+    me.vertices.foreach_get("co", co)
+    tris = np.empty(len(me.loop_triangles) * 3, np.int64)
+    me.loop_triangles.foreach_get("vertices", tris)
+    return co.reshape(-1, 3), tris.reshape(-1, 3)
+
+
+def inside_out(me):
+    """Whether the mesh's faces point inward: its signed volume seen from its centroid (the sum
+    of the tetrahedra centroid-triangle) is negative. Renders cull back faces (an open face
+    shell's inside must not read as a face), so an inside-out head would show the inside of
+    its far side: the face seen through the back of the head, and its weights cast onto the
+    back (a UFO:AI civilian head, female/head03a, is wound so: -0.85 of the unsigned volume;
+    every sample and the other 38 held-out heads +0.54 to +1.00). No threshold: the sign."""
+    co, tris = _mesh_arrays(me)
+    if len(tris) == 0:
+        return False
+    c = co.mean(axis=0)
+    a, b, d = co[tris[:, 0]] - c, co[tris[:, 1]] - c, co[tris[:, 2]] - c
+    return float(np.einsum("ij,ij->i", a, np.cross(b, d)).sum()) < 0.0
+
+
+def _corner_faces(me):
+    sizes = np.empty(len(me.polygons), np.int64)
+    me.polygons.foreach_get("loop_total", sizes)
+    return np.repeat(np.arange(len(me.polygons)), sizes)
+
+
+def turn_outward(me):
+    """Reverse every face of the mesh (a render copy). Custom normals stay with their corners
+    (face, vertex) and are turned around when most of them then point against their faces
+    (an inside-out export's normals point inward with its faces; a file whose faces alone are
+    reversed keeps outward ones)."""
+    custom = me.has_custom_normals
+    if custom:
+        old = compat.corner_normals(me).astype(np.float64)
+        old_key = _corner_faces(me) * max(len(me.vertices), 1)
+        vert = np.empty(len(me.loops), np.int64)
+        me.loops.foreach_get("vertex_index", vert)
+        old_key += vert
+    bm = bmesh.new()
+    bm.from_mesh(me)
+    bmesh.ops.reverse_faces(bm, faces=bm.faces[:])
+    bm.to_mesh(me)
+    bm.free()
+    if custom:
+        faces = _corner_faces(me)
+        vert = np.empty(len(me.loops), np.int64)
+        me.loops.foreach_get("vertex_index", vert)
+        order = np.argsort(old_key)
+        normals = old[order[np.searchsorted(old_key[order], faces * max(len(me.vertices), 1) + vert)]]
+        face_normals = np.empty(len(me.polygons) * 3, np.float64)
+        me.polygons.foreach_get("normal", face_normals)
+        if np.einsum("ij,ij->", normals, face_normals.reshape(-1, 3)[faces]) < 0:
+            normals = -normals
+        me.normals_split_custom_set(normals.tolist())
+    me.update()
+
+
 class BlenderRenderer:
     """bake=True shows frozen copies of the evaluated meshes: a render then never
     re-evaluates the modifier stacks (a Subdivision Surface at level 3 on a 14k-vertex
@@ -85,6 +147,7 @@ class BlenderRenderer:
         self.scene = None
         self.had_render_result = "Render Result" in bpy.data.images
         self.path = None
+        self.warnings = []  # what the run should report (an object rendered turned outward)
 
     # -- set-up and clean-up ------------------------------------------------------------
 
@@ -156,6 +219,10 @@ class BlenderRenderer:
             except RuntimeError:  # nothing to show (an empty curve)
                 continue
             self.created.append((bpy.data.meshes, me))
+            if inside_out(me):
+                turn_outward(me)
+                self.warnings.append(f"{o.name}: its faces point inward (flipped normals); FaceKeep rendered "
+                                     "them turned outward (the object itself is unchanged)")
             copy = self._new(bpy.data.objects, "FaceKeep " + o.name, me)
             copy.matrix_world = ev.matrix_world.copy()
             self.scene.collection.objects.link(copy)
