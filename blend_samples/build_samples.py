@@ -256,4 +256,5 @@ def main():
         sys.exit(1)
 
 
-main()
+if __name__ == "__main__":  # scripts/bench_heldout.py imports the builders
+    main()
