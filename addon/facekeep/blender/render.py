@@ -17,7 +17,7 @@ from mathutils import Matrix, Vector
 
 from ..core.errors import FaceKeepError
 from ..core.images import read_bmp
-from ..core.pipeline import RenderedView
+from ..core.pipeline import RenderedView, robust_box
 from . import compat
 
 # A flat, dark world: the detector searches only the part of an image that differs from a flat
@@ -73,8 +73,8 @@ def _mesh_arrays(me):
 
 
 def inside_out(me):
-    """Whether the mesh's faces point inward: its signed volume seen from its centroid (the sum
-    of the tetrahedra centroid-triangle) is negative. Renders cull back faces (an open face
+    """Whether the mesh's faces point inward: its signed volume seen from its centre (the sum
+    of the tetrahedra centre-triangle) is negative. Renders cull back faces (an open face
     shell's inside must not read as a face), so an inside-out head would show the inside of
     its far side: the face seen through the back of the head, and its weights cast onto the
     back (a UFO:AI civilian head, female/head03a, is wound so: -0.85 of the unsigned volume;
@@ -82,7 +82,12 @@ def inside_out(me):
     co, tris = _mesh_arrays(me)
     if len(tris) == 0:
         return False
-    c = co.mean(axis=0)
+    # stray vertices far away (loose ones, or a stray triangle) neither move the centre nor
+    # outweigh the mesh: the vertices of faces only, held to the box the detection frames
+    used = co[np.unique(tris)]
+    lo, hi, _ = robust_box(used)
+    co = np.clip(co, lo, hi)
+    c = (lo + hi) / 2
     a, b, d = co[tris[:, 0]] - c, co[tris[:, 1]] - c, co[tris[:, 2]] - c
     return float(np.einsum("ij,ij->i", a, np.cross(b, d)).sum()) < 0.0
 
