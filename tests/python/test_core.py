@@ -101,6 +101,29 @@ def test_refinement_renders_close_ups_of_the_face(fk):
         assert det.result.metrics.refine_views == 3
 
 
+def test_head_views_only_where_the_face_found_lies_at_the_top(fk):
+    """Little agreement after the sampling (one direction sees the face): a full-body character
+    gets the head views (its face lies in the top fifth); a character that is a head does not
+    (its face lies below its top, the crown: views of that cut the face off and count as
+    directions that did not see it; measured on held-out UFO:AI heads, 34 renders -> 18)."""
+    pos, tris, is_head, is_face = character()
+    settings = Settings(passes=("shading",), refine=False, max_level=0, up_axis="Z")
+    out = {}
+    for name, keep in (("body", np.ones(len(pos), bool)), ("head", is_head)):
+        index = np.cumsum(keep) - 1
+        t = tris[keep[tris].all(axis=1)]
+        p, face = pos[keep], is_face[keep]
+        oracle = OracleDetector(p, face)
+        det = Detection(settings, p, index[t].astype(np.int32), detector=oracle)
+        renderer = FakeRenderer(det.frame_points)
+        oracle.renderer = renderer
+        list(det.run(renderer))
+        out[name] = (det, [c for c in renderer.calls if c[2]])  # views with a frame: the head views
+    (body, body_framed), (head, head_framed) = out["body"], out["head"]
+    assert body.result.status == "ok" and len(body_framed) == 8
+    assert head_framed == [] and head.renders == 4  # (one direction alone: no face either way)
+
+
 class PassOracle(OracleDetector):
     """Finds the face only in one pass (as BlazeFace misses a blue-skinned face in the
     textured pass but finds it in the grey one)."""

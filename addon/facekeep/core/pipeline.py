@@ -751,12 +751,19 @@ class Detection:
                 break
         # the face region from the sampling views; close-ups (if any) then re-estimate the total
         filtered, info = self._timed_region()
-        if s.head_closeups and self._agreement(filtered > 0)[0] < HEAD_CLOSEUP_FACTOR * s.min_confidence:
+        up = np.asarray(s.up, np.float64)
+        h = self.frame_points @ up
+        top_level = h.min() + (1.0 - s.head_fraction) * (h.max() - h.min())
+        region = filtered > 0
+        # the face found so far lies below the top of the model (a model that is a head: its
+        # top is the crown, and views of it would cut the face off and count as directions
+        # that did not see it)
+        below_top = bool(region.any()) and float(np.median(self.positions[region] @ up)) < top_level
+        if s.head_closeups and not below_top and \
+                self._agreement(region)[0] < HEAD_CLOSEUP_FACTOR * s.min_confidence:
             # little agreement: the face may be too small in full-body frames (Sydney: 20-50 px
             # at 512²); frame the top of the model, where a head is, from around it
-            up = np.asarray(s.up, np.float64)
-            h = self.frame_points @ up
-            top = self.frame_points[h >= h.min() + (1.0 - s.head_fraction) * (h.max() - h.min())]
+            top = self.frame_points[h >= top_level]
             dirs = self.fk.latlong_directions(8, 1, up=s.up)
             progress[1] = progress[0] + len(dirs) * per_view + refine_renders
             yield from self._views(renderer, dirs, "sampling", top, "head view", progress)
