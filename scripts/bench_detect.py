@@ -22,7 +22,7 @@ sys.path.insert(0, os.path.join(ROOT, "addon"))
 from facekeep.blender import scene_io, write  # noqa: E402
 from facekeep.blender.job import DetectJob  # noqa: E402
 from facekeep.core.report import detection_quality  # noqa: E402
-from facekeep.core.settings import Settings, fields  # noqa: E402
+from facekeep.core.settings import from_pairs  # noqa: E402
 
 
 def parse(argv):
@@ -32,14 +32,7 @@ def parse(argv):
     p.add_argument("--json", default=None)
     p.add_argument("--samples-dir", default=os.path.join(ROOT, "blend_samples", "cache"))
     args = p.parse_args(argv)
-    kinds = {f.name: f.type for f in fields()}
-    values = {}
-    for item in args.set:
-        name, value = item.split("=", 1)
-        kind = kinds[name]
-        values[name] = (value.lower() in ("1", "true", "yes") if kind is bool else
-                        tuple(value.split(",")) if kind is tuple else kind(value))
-    return args, Settings(**values).validate()
+    return args, from_pairs(args.set)
 
 
 def measure(name, entry, path, settings):

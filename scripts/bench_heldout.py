@@ -31,7 +31,7 @@ from facekeep.blender import evaluate, scene_io, write  # noqa: E402
 from facekeep.blender.job import DetectJob  # noqa: E402
 from facekeep.blender.render import BlenderRenderer  # noqa: E402
 from facekeep.core.images import encode_png, heat_colors  # noqa: E402
-from facekeep.core.settings import Settings, fields  # noqa: E402
+from facekeep.core.settings import from_pairs  # noqa: E402
 
 PK3 = "/usr/share/games/ufoai/base/0models.pk3"
 HEADS = ([("soldiers/male", f"head{i:02d}", "a.png") for i in range(2, 17)] +
@@ -156,14 +156,7 @@ def main(argv):
     p.add_argument("--limit", type=int, default=None)
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     args = p.parse_args(argv)
-    kinds = {f.name: f.type for f in fields()}
-    values = {}
-    for item in args.set:
-        key, value = item.split("=", 1)
-        kind = kinds[key]
-        values[key] = (value.lower() in ("1", "true", "yes") if kind is bool else
-                       tuple(value.split(",")) if kind is tuple else kind(value))
-    settings = Settings(**values).validate()
+    settings = from_pairs(args.set)
     samples = builders()
     cache = os.path.join(ROOT, "blend_samples", "cache", "heldout")
     os.makedirs(cache, exist_ok=True)

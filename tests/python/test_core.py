@@ -440,3 +440,13 @@ def test_a_face_seen_from_few_of_the_directions_that_face_it_is_doubted(fk):
     assert min(wide[1], narrow[1]) > 3 and wide[2] >= wide[1] - 1
     assert narrow[2] < wide[2]
     assert narrow[0] < 0.6 * wide[0]
+
+
+def test_settings_from_name_value_pairs():
+    from facekeep.core.settings import from_pairs
+    s = from_pairs(["refine=false", "passes=shading,realistic", "max_level=1", "saturation=0.5"])
+    assert (s.refine, s.passes, s.max_level, s.saturation) == (False, ("shading", "realistic"), 1, 0.5)
+    for bad, match in (("nosuch=1", "NAME one of"), ("max_level", "NAME=VALUE"), ("max_level=two", "not a int"),
+                       ("saturation=0", r"saturation must be in \(0.0, 1.0\]")):
+        with pytest.raises(FaceKeepError, match=match):
+            from_pairs([bad])

@@ -160,6 +160,25 @@ def fields():
     return dataclasses.fields(Settings)
 
 
+def from_pairs(items):
+    """Validated Settings from "name=value" strings (the benchmark scripts' --set): a bool is
+    1/true/yes, a tuple comma-separated."""
+    kinds = {f.name: f.type if isinstance(f.type, type) else
+             {"int": int, "float": float, "str": str, "bool": bool, "tuple": tuple}[f.type] for f in fields()}
+    values = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or name not in kinds:
+            raise FaceKeepError(f"--set {item!r}: expected NAME=VALUE with NAME one of {', '.join(sorted(kinds))}")
+        kind = kinds[name]
+        try:
+            values[name] = (value.lower() in ("1", "true", "yes") if kind is bool else
+                            tuple(value.split(",")) if kind is tuple else kind(value))
+        except ValueError:
+            raise FaceKeepError(f"--set {item!r}: {value!r} is not a {kind.__name__}") from None
+    return Settings(**values).validate()
+
+
 def panel_fields():
     """The settings the panel shows as properties of their own."""
     return [f for f in fields() if f.metadata["panel"]]
