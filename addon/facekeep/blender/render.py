@@ -77,8 +77,8 @@ def inside_out(me):
     of the tetrahedra centre-triangle) is negative. Renders cull back faces (an open face
     shell's inside must not read as a face), so an inside-out head would show the inside of
     its far side: the face seen through the back of the head, and its weights cast onto the
-    back (a UFO:AI civilian head, female/head03a, is wound so: -0.85 of the unsigned volume;
-    every sample and the other 38 held-out heads +0.54 to +1.00). No threshold: the sign."""
+    back (a UFO:AI civilian head, female/head03a, is wound so: -0.87 of the unsigned volume;
+    every sample and the other 38 held-out heads +0.45 to +1.00). No threshold: the sign."""
     co, tris = _mesh_arrays(me)
     if len(tris) == 0:
         return False

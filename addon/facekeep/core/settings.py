@@ -134,11 +134,16 @@ class Settings:
         return cls(**{k: tuple(v) if fields[k].type in (tuple, "tuple") else v for k, v in d.items()})
 
 
+def _kind(field):
+    """The field's type (a type, or its name under postponed annotations)."""
+    return field.type if isinstance(field.type, type) else {"int": int, "float": float, "str": str,
+                                                             "bool": bool, "tuple": tuple}[field.type]
+
+
 def check_value(field, value):
     """A FaceKeepError naming the setting when value breaks its field's type, range or choices."""
     m, name = field.metadata, field.name
-    kind = field.type if isinstance(field.type, type) else {"int": int, "float": float, "str": str,
-                                                             "bool": bool, "tuple": tuple}[field.type]
+    kind = _kind(field)
     ok_type = (isinstance(value, kind) and not (kind is int and isinstance(value, bool))) or \
         (kind is float and isinstance(value, int) and not isinstance(value, bool))
     if not ok_type:
@@ -163,8 +168,7 @@ def fields():
 def from_pairs(items):
     """Validated Settings from "name=value" strings (the benchmark scripts' --set): a bool is
     1/true/yes, a tuple comma-separated."""
-    kinds = {f.name: f.type if isinstance(f.type, type) else
-             {"int": int, "float": float, "str": str, "bool": bool, "tuple": tuple}[f.type] for f in fields()}
+    kinds = {f.name: _kind(f) for f in fields()}
     values = {}
     for item in items:
         name, sep, value = item.partition("=")
