@@ -118,25 +118,21 @@ def test_an_inside_out_head():
     """The renders cull back faces, so an inside-out head showed the inside of its far side:
     the face seen through the back of the head, its weights cast onto the back (UFO:AI's
     civilians/female/head03a). The render copy is turned outward; the object is not."""
-    fkt.open_sample("ufoai_male_head")
+    fkt.open_sample("victim")
     objects = [o for o in bpy.context.scene.objects if o.type == 'MESH']
     base = DetectJob(bpy.context, Settings(), objects=objects).run(report=lambda m: None)
-    fkt.check(base.status == "ok", f"the head as built: {base.message}")
+    fkt.check(base.status == "ok", f"the victim as built: {base.message}")
     from facekeep.blender.render import inside_out, turn_outward
     for o in objects:  # as a mirrored export: faces and custom normals point inward
         turn_outward(o.data)
         fkt.check(inside_out(o.data), f"{o.name} is inside out now")
     winding = [tuple(p.vertices) for p in objects[0].data.polygons[:20]]
     result = DetectJob(bpy.context, Settings(), objects=objects).run(report=lambda m: None)
-    fkt.check(result.status == "ok", f"the head inside out: {result.message}")
+    fkt.check(result.status == "ok", f"the victim inside out: {result.message}")
     fkt.check("point inward" in result.message, f"the run says the faces point inward: {result.message}")
-    pos = np.concatenate([np.array([v.co[:] for v in o.data.vertices]) for o in objects])
-    front = pos[:, 1] < np.median(pos[:, 1])  # the face looks toward -Y
-    share = float(result.weights[front].sum() / max(result.weights.sum(), 1e-9))
-    fkt.check(share > 0.9, f"the weights lie on the front half of the head ({share:.3f})")
-    core = base.weights >= 0.5
-    kept = float(((result.weights >= 0.5) & core).sum() / max(core.sum(), 1))
-    fkt.check(kept >= 0.8, f"the face keeps its weights ({kept:.3f} of the outward head's w >= 0.5 set)")
+    core, got = base.weights >= 0.5, result.weights >= 0.5
+    overlap = float((core & got).sum() / max((core | got).sum(), 1))
+    fkt.check(overlap >= 0.8, f"the same face as the victim wound outward (overlap {overlap:.3f} of w >= 0.5)")
     fkt.check([tuple(p.vertices) for p in objects[0].data.polygons[:20]] == winding, "the object's faces changed")
 
 
