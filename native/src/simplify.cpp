@@ -455,6 +455,16 @@ private:
     std::uint32_t cheapest(std::uint32_t u, const std::vector<std::uint32_t>& tris, double& best, Skip&& skip) const {
         best = std::numeric_limits<double>::infinity();
         std::uint32_t best_v = u;
+        // the neighbours' nodes (two cache lines each) asked for from memory all at once: the
+        // loop below then waits about once instead of once per neighbour. The collapse loop is
+        // bound by those waits (1M triangles -> 10 %, interleaved runs: 1.88-2.06 s -> 1.73-1.87 s;
+        // the same prefetch in a member function of its own measured no gain); results unchanged
+        for (std::uint32_t t : tris)
+            for (int k = 0; k < 3; ++k) {
+                const char* at = reinterpret_cast<const char*>(&node_[tri_[6 * t + k]]);
+                __builtin_prefetch(at);
+                __builtin_prefetch(at + 64);
+            }
         for (std::uint32_t t : tris)
             for (int k = 0; k < 3; ++k) {
                 const std::uint32_t y = tri_[6 * t + k];
