@@ -63,33 +63,29 @@ def _unique(collection, base):
     return name
 
 
-def _mesh_arrays(me):
-    me.calc_loop_triangles()
-    co = np.empty(len(me.vertices) * 3, np.float64)
-    me.vertices.foreach_get("co", co)
-    tris = np.empty(len(me.loop_triangles) * 3, np.int64)
-    me.loop_triangles.foreach_get("vertices", tris)
-    return co.reshape(-1, 3), tris.reshape(-1, 3)
+def _face_arrays(me, name, width):
+    out = np.empty(len(me.polygons) * width, np.float32)
+    me.polygons.foreach_get(name, out)
+    return out.reshape(-1, width).astype(np.float64) if width > 1 else out.astype(np.float64)
 
 
 def inside_out(me):
-    """Whether the mesh's faces point inward: its signed volume seen from its centre (the sum
-    of the tetrahedra centre-triangle) is negative. Renders cull back faces (an open face
+    """Whether the mesh's faces point inward: its signed volume seen from its centre is negative
+    (the divergence theorem: the sum over faces of area x normal . (face centre - centre) / 3;
+    faces only, so loose vertices do not count, and face centres held to their robust box, so
+    a stray face far away does not outweigh the mesh). Renders cull back faces (an open face
     shell's inside must not read as a face), so an inside-out head would show the inside of
     its far side: the face seen through the back of the head, and its weights cast onto the
-    back (a UFO:AI civilian head, female/head03a, is wound so: -0.87 of the unsigned volume;
-    every sample and the other 38 held-out heads +0.45 to +1.00). No threshold: the sign."""
-    co, tris = _mesh_arrays(me)
-    if len(tris) == 0:
+    back (a UFO:AI civilian head, female/head03a, is wound so: -0.88 of the unsigned volume;
+    every sample and the other 38 held-out heads +0.45 to +1.00). No threshold: the sign.
+    0.14 s for a million triangles (1.0 s when it summed tetrahedra over the triangulation)."""
+    if len(me.polygons) == 0:
         return False
-    # stray vertices far away (loose ones, or a stray triangle) neither move the centre nor
-    # outweigh the mesh: the vertices of faces only, held to the box the detection frames
-    used = co[np.unique(tris)]
-    lo, hi, _ = robust_box(used)
-    co = np.clip(co, lo, hi)
-    c = (lo + hi) / 2
-    a, b, d = co[tris[:, 0]] - c, co[tris[:, 1]] - c, co[tris[:, 2]] - c
-    return float(np.einsum("ij,ij->i", a, np.cross(b, d)).sum()) < 0.0
+    centres = _face_arrays(me, "center", 3)
+    lo, hi, _ = robust_box(centres)
+    rel = np.clip(centres, lo, hi) - (lo + hi) / 2
+    volume = _face_arrays(me, "area", 1) * np.einsum("ij,ij->i", _face_arrays(me, "normal", 3), rel)
+    return float(volume.sum()) < 0.0
 
 
 def _corner_faces(me):
