@@ -94,6 +94,13 @@ def _corner_faces(me):
     return np.repeat(np.arange(len(me.polygons)), sizes)
 
 
+def _corner_keys(me):
+    """Per corner, one number for its (face, vertex): the same after the face is reversed."""
+    vert = np.empty(len(me.loops), np.int64)
+    me.loops.foreach_get("vertex_index", vert)
+    return _corner_faces(me) * max(len(me.vertices), 1) + vert
+
+
 def turn_outward(me):
     """Reverse every face of the mesh (a render copy). Custom normals stay with their corners
     (face, vertex) and are turned around when most of them then point against their faces
@@ -101,25 +108,16 @@ def turn_outward(me):
     reversed keeps outward ones)."""
     custom = me.has_custom_normals
     if custom:
-        old = compat.corner_normals(me).astype(np.float64)
-        old_key = _corner_faces(me) * max(len(me.vertices), 1)
-        vert = np.empty(len(me.loops), np.int64)
-        me.loops.foreach_get("vertex_index", vert)
-        old_key += vert
+        old, old_keys = compat.corner_normals(me).astype(np.float64), _corner_keys(me)
     bm = bmesh.new()
     bm.from_mesh(me)
     bmesh.ops.reverse_faces(bm, faces=bm.faces[:])
     bm.to_mesh(me)
     bm.free()
     if custom:
-        faces = _corner_faces(me)
-        vert = np.empty(len(me.loops), np.int64)
-        me.loops.foreach_get("vertex_index", vert)
-        order = np.argsort(old_key)
-        normals = old[order[np.searchsorted(old_key[order], faces * max(len(me.vertices), 1) + vert)]]
-        face_normals = np.empty(len(me.polygons) * 3, np.float64)
-        me.polygons.foreach_get("normal", face_normals)
-        if np.einsum("ij,ij->", normals, face_normals.reshape(-1, 3)[faces]) < 0:
+        order = np.argsort(old_keys)
+        normals = old[order[np.searchsorted(old_keys[order], _corner_keys(me))]]
+        if np.einsum("ij,ij->", normals, _face_arrays(me, "normal", 3)[_corner_faces(me)]) < 0:
             normals = -normals
         me.normals_split_custom_set(normals.tolist())
     me.update()
