@@ -144,6 +144,26 @@ def test_no_faces_nan_and_no_face():
     fkt.check(fkt.group_weights([ball], "FaceKeep").max() == 0, "no face: all weights 0")
 
 
+# -- an empty mesh among the character's objects (a game model's unused part: OpenArena's tony
+#    has two surfaces without vertices): the others are detected, the empty one left as it is ----
+def test_an_empty_part():
+    fresh()
+    victim = bpy.data.objects["Victim"]
+    empty = bpy.data.objects.new("belt", bpy.data.meshes.new("belt"))
+    bpy.context.scene.collection.objects.link(empty)
+    empty.parent = victim
+    fkt.select([victim, empty], active=victim)
+    result, msg = detect()
+    fkt.check(result == {'FINISHED'}, f"empty part: finished ({msg})")
+    fkt.check(fkt.group_weights([victim], "FaceKeep").max() > 0.9, "empty part: the face is weighted")
+    fkt.check(len(empty.data.vertices) == 0 and "FaceKeep" not in empty.vertex_groups,
+              "empty part: no group on the mesh without vertices")
+    result = bpy.ops.object.facekeep_make_lods('EXEC_DEFAULT')
+    names = sorted(o.name for o in bpy.data.objects if "_LOD" in o.name)
+    fkt.check(result == {'FINISHED'} and "Victim_LOD1" in names and not any(n.startswith("belt") for n in names),
+              f"empty part: LODs of the victim only ({names})")
+
+
 # -- linked (read-only) data: a clear message -------------------------------------------------
 def test_linked_data():
     lib = os.path.join(tempfile.mkdtemp(), "library.blend")

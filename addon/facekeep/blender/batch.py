@@ -120,7 +120,8 @@ def process(path, name, job, settings, out):
                 t = time.perf_counter()
                 height = write.model_height(objs, UP_AXES[result.metrics.up_axis])
                 for o in objs:
-                    write.add_decimate(o, settings.group_name, job["decimate"], height)
+                    if len(o.data.polygons):  # as the operator: a part without faces has nothing to decimate
+                        write.add_decimate(o, settings.group_name, job["decimate"], height)
                 timings["decimate"] = round(time.perf_counter() - t, 4)
             lods, lod_objects = None, []
             if job.get("lods"):

@@ -53,14 +53,18 @@ class DetectJob:
         if result is None:
             raise FaceKeepError("the detection did not finish")
         t = time.perf_counter()
+        written = []
         for obj, w in scene_io.split_weights(self.parts, result.weights):
+            if len(obj.data.vertices) == 0:  # an empty part (a game model's unused surface): left as it is
+                continue
             write.set_group(obj, self.settings.group_name, w)
             write.store_metrics(obj, result, self.settings, self.settings.group_name)
+            written.append(obj)
         result.timings["read_scene"] = round(self.read_seconds, 4)
         result.timings["render_setup"] = round(getattr(self, "setup_seconds", 0.0), 4)
         result.timings["write"] = round(time.perf_counter() - t, 4)
         result.timings["total"] = round(time.perf_counter() - self.t0, 4)
-        for obj in self.objects:
+        for obj in written:
             obj["facekeep"]["seconds"] = result.timings["total"]
         self.result = result
         return result

@@ -35,6 +35,8 @@ def set_group(obj, name, weights):
     else:
         vg.remove(list(range(len(obj.data.vertices))))
     q = np.rint(np.clip(weights, 0, 1) * QUANT).astype(np.int64)
+    if len(q) == 0:  # a mesh without vertices: an empty group
+        return vg
     order = np.argsort(q, kind="stable")
     qs = q[order]
     starts = np.flatnonzero(np.r_[True, qs[1:] != qs[:-1]])

@@ -22,6 +22,19 @@ def _has_mesh_selection(context):
         any(o.type == 'MESH' for o in context.selected_objects)
 
 
+def _with_faces(objects, group_name):
+    """The character's meshes that have faces (a part without any, as a game model's unused
+    surface, has nothing to simplify and gets no group from Detect Face); each must have the
+    face group."""
+    objects = [o for o in objects if len(o.data.polygons)]
+    if not objects:
+        raise FaceKeepError("the selected meshes have no faces")
+    missing = [o.name for o in objects if group_name not in o.vertex_groups]
+    if missing:
+        raise FaceKeepError(f"no '{group_name}' group on {', '.join(missing)}: run Detect Face first")
+    return objects
+
+
 class _CharacterOperator:
     """Operators on the character: poll, collect it, turn expected failures into reports."""
 
@@ -156,11 +169,7 @@ class OBJECT_OT_facekeep_add_decimate(_CharacterOperator, bpy.types.Operator):
     def run(self, context, objects):
         from ..blender import write
         props = context.scene.facekeep
-        missing = [o.name for o in objects if props.group_name not in o.vertex_groups]
-        if missing:
-            self.report({'ERROR'}, f"FaceKeep: no '{props.group_name}' group on {', '.join(missing)}: "
-                                   "run Detect Face first")
-            return {'CANCELLED'}
+        objects = _with_faces(objects, props.group_name)
         height = write.model_height(objects, write.detected_up(objects, props.to_settings()))
         for o in objects:
             write.add_decimate(o, props.group_name, props.decimate_ratio, height)
@@ -184,9 +193,7 @@ class OBJECT_OT_facekeep_make_lods(_CharacterOperator, bpy.types.Operator):
             ratios = core_lod.parse_ratios(props.lod_ratios)
         except ValueError as exc:
             raise FaceKeepError(str(exc)) from None
-        missing = [o.name for o in objects if props.group_name not in o.vertex_groups]
-        if missing:
-            raise FaceKeepError(f"no '{props.group_name}' group on {', '.join(missing)}: run Detect Face first")
+        objects = _with_faces(objects, props.group_name)
         wm = context.window_manager
         wm.progress_begin(0, len(ratios))
         try:
