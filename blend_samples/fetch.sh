@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Fetches the source files of the samples from Debian packages and npm (no
 # install: apt-get download + dpkg -x / npm pack) into blend_samples/cache/src/.
-# Only what is missing is fetched. Usage: bash blend_samples/fetch.sh [all|core]
-#   core: the MakeHuman body, the MORSE victim and Mr. Fixit (what the tests need)
-#   all:  every sample in manifest.json (default)
+# Only what is missing is fetched. Usage: bash blend_samples/fetch.sh [all|core|heldout]
+#   core:    the MakeHuman body, the MORSE victim and Mr. Fixit (what the tests need)
+#   all:     every sample in manifest.json (default)
+#   heldout: all, plus OpenArena's players for scripts/bench_heldout.py (about 120 MB)
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 src=${FACEKEEP_SAMPLES_SRC:-$here/cache/src}
@@ -32,7 +33,7 @@ deb_file morse-simulator-data /usr/share/morse/data/robots/victim.blend
 deb_file assimp-testmodels /usr/share/assimp/models/IQM/mrfixit.iqm
 deb_file assimp-testmodels /usr/share/assimp/models/IQM/Head.jpg
 deb_file assimp-testmodels /usr/share/assimp/models/IQM/Body.jpg
-if [ "$want" = all ]; then
+if [ "$want" = all ] || [ "$want" = heldout ]; then
   deb_file assimp-testmodels /usr/share/assimp/models/MD2/sydney.md2
   deb_file assimp-testmodels /usr/share/assimp/models/MD2/sydney.bmp
   deb_file assimp-testmodels /usr/share/assimp/models/MD2/sidney-source.txt
@@ -45,5 +46,9 @@ if [ "$want" = all ]; then
   fi
   # the converters the build step uses
   command -v assimp >/dev/null || { echo "fetch: assimp (package assimp-utils) is needed for Sydney and Mr. Fixit" >&2; exit 1; }
+fi
+if [ "$want" = heldout ]; then
+  deb_file openarena-data /usr/share/games/openarena/baseoa/pak0.pk3
+  deb_file openarena-081-players /usr/share/games/openarena/baseoa/pak2-players.pk3
 fi
 echo "fetch: sources in $src"

@@ -1,21 +1,32 @@
 """Detection on characters no constant was chosen on (a benchmark, not a test):
 
-    blender -b --factory-startup --python scripts/bench_heldout.py -- [--out DIR] [--limit N] [--set name=value ...]
+    blender -b --factory-startup --python scripts/bench_heldout.py -- [--family ufoai|openarena|all]
+        [--out DIR] [--limit N] [--set name=value ...]
 
-The held-out set: the other human heads of UFO:AI (ufoai-data's 0models.pk3, the same
-package as the two sample heads, head01, fetched by `blend_samples/fetch.sh all`): the
-soldiers' male head02-16 and female head02-17, the civilians' male head01-04 and female
-head01a-04a, each with its own texture, built as the samples are (+Z up, face toward -Y)
-into blend_samples/cache/heldout/. There is no hand-set face box for them: per head the
-status, confidence, up axis, renders and seconds, and a contact sheet (DIR/heldout.png: per
-head the textured front view and the weights as a heat map, blue 0 to red 1) to judge by eye
-whether the weights lie on the face. DIR/heldout.json holds the rows.
+Two held-out families, built as the samples are (+Z up, face toward -Y) into
+blend_samples/cache/heldout/:
+- ufoai: the other human heads of UFO:AI (ufoai-data's 0models.pk3, the same package as the
+  two sample heads, head01, fetched by `blend_samples/fetch.sh all`): the soldiers' male
+  head02-16 and female head02-17, the civilians' male head01-04 and female head01a-04a, each
+  with its own texture;
+- openarena: the 14 player characters of OpenArena (openarena-data's pak0.pk3 and
+  openarena-081-players' pak2-players.pk3, GPL-2+, fetched by `blend_samples/fetch.sh
+  heldout`): whole low-poly bodies whose faces are mostly paint on a few triangles, humans
+  and non-humans (a penguin, a gargoyle, a skeleton robot, a merman), each assembled from its
+  three MD3 parts (legs in their idle frame, torso standing, head on the torso's tag) with its
+  default skin. Which of them has a human face is said in OPENARENA below, judged from the
+  textured front pictures before any detection result was looked at.
+There is no hand-set face box for them: per character the status, confidence, up axis,
+renders and seconds, and a contact sheet per family (DIR/<family>.png: the textured front
+view and the weights as a heat map, blue 0 to red 1, for OpenArena's bodies also of their top
+fifth) to judge by eye whether the weights lie on the face. DIR/heldout.json holds the rows.
 """
 import argparse
 import dataclasses
 import importlib.util
 import json
 import os
+import re
 import sys
 import tempfile
 import time
@@ -38,6 +49,27 @@ HEADS = ([("soldiers/male", f"head{i:02d}", "a.png") for i in range(2, 17)] +
          [("soldiers/female", f"head{i:02d}", "a.png") for i in range(2, 18)] +
          [("civilians/male", f"head{i:02d}", ".jpg") for i in range(1, 5)] +
          [("civilians/female", f"head{i:02d}a", ".jpg") for i in range(1, 5)])
+OA_PAKS = ("/usr/share/games/openarena/baseoa/pak0.pk3", "/usr/share/games/openarena/baseoa/pak2-players.pk3")
+# the OpenArena players and whether each shows a human face, judged from their textured front
+# pictures before any detection result was looked at (None: the picture leaves it open). A
+# creature's face found is no error for a LOD (it is where people look too); a human face
+# missed is.
+OPENARENA = {
+    "assassin": None,     # a hood over a black void with two glowing eyes
+    "beret": True,        # a soldier in a beret
+    "gargoyle": False,    # a winged monster
+    "kyonshi": True,      # painted face under a wide hat brim
+    "liz": False,         # a lizard woman
+    "major": True,        # a woman, black hair
+    "merman": False,      # a fish man (parts of it render invisible: alpha textures)
+    "penguin": True,      # a man in a hood and sunglasses
+    "sarge": False,       # a closed helmet with a visor
+    "sergei": True,       # a man, spiky hair
+    "skelebot": False,    # a robot with a skull
+    "smarine": False,     # a robot
+    "sorceress": True,    # a pale face under a pointed hood (her red team's skin: she has no default)
+    "tony": True,         # a man in a fedora
+}
 SIDE = 160  # px per picture on the contact sheet
 
 
@@ -112,6 +144,138 @@ def build(samples, folder, stem, texture_suffix, out_dir):
     return name, target
 
 
+def read_md3(data):
+    """A Quake III model: (tags {name: [(origin (3,), axes (3, 3)) per frame]}, surfaces
+    [(name, triangles (T, 3), UVs per vertex (V, 2), positions per frame (F, V, 3))])."""
+    if data[:4] != b"IDP3" or len(data) < 108:
+        raise ValueError("not an MD3 file")
+    n_frames, n_tags, n_surfaces = (int(x) for x in np.frombuffer(data, "<i4", 3, 76))
+    ofs_tags, ofs_surfaces = (int(x) for x in np.frombuffer(data, "<i4", 2, 96))
+    tags = {}
+    for i in range(n_frames * n_tags):
+        o = ofs_tags + 112 * i
+        v = np.frombuffer(data, "<f4", 12, o + 64).astype(np.float64)
+        axes = v[3:].reshape(3, 3)
+        # some exporters scale the axes (liz's by 4.7); Quake III's R_LerpTag normalises them
+        norms = np.linalg.norm(axes, axis=1, keepdims=True)
+        axes = np.where(norms > 0, axes / np.where(norms > 0, norms, 1.0), np.eye(3))
+        tags.setdefault(data[o:o + 64].split(b"\0")[0].decode("latin1"), []).append((v[:3], axes))
+    surfaces, o = [], ofs_surfaces
+    for _ in range(n_surfaces):
+        if data[o:o + 4] != b"IDP3":
+            raise ValueError("a surface without its IDP3 mark")
+        name = data[o + 4:o + 68].split(b"\0")[0].decode("latin1")
+        _, frames, _, n_vert, n_tri, ofs_tri, _, ofs_st, ofs_xyz, ofs_end = (
+            int(x) for x in np.frombuffer(data, "<i4", 10, o + 68))
+        tri = np.frombuffer(data, "<i4", 3 * n_tri, o + ofs_tri).reshape(-1, 3).astype(np.int64)
+        st = np.frombuffer(data, "<f4", 2 * n_vert, o + ofs_st).reshape(-1, 2).astype(np.float64)
+        xyz = np.frombuffer(data, "<i2", 4 * n_vert * frames, o + ofs_xyz).reshape(frames, n_vert, 4)[..., :3] / 64.0
+        if tri.size and (tri.min() < 0 or tri.max() >= n_vert):
+            raise ValueError(f"surface {name}: triangle indices out of range")
+        surfaces.append((name, tri, st, xyz))
+        o += ofs_end
+    return tags, surfaces
+
+
+def stand_frames(cfg):
+    """(upper.md3's frame, lower.md3's frame): TORSO_STAND's first and LEGS_IDLE's first, the
+    legs' numbers shifted back by the torso's frames as Quake III's player code does."""
+    rows = [[int(x) for x in m.groups()] for m in
+            (re.match(r"\s*(\d+)\s+(\d+)\s+(-?\d+)\s+(\d+)", line) for line in cfg.splitlines()) if m]
+    if len(rows) < 23:
+        raise ValueError("animation.cfg lists fewer than the 23 animations up to LEGS_IDLE")
+    return rows[11][0], rows[22][0] - (rows[13][0] - rows[6][0])
+
+
+def openarena_parts(paks, player):
+    """The player's surfaces, posed and put together: [(name, positions, triangles, UVs, texture
+    member)] in the legs' model space."""
+    def member(name):
+        for z in paks:
+            if name in z.namelist():
+                return z
+        return None
+    base = f"models/players/{player}/"
+    cfg = member(base + "animation.cfg")
+    upper_frame, lower_frame = stand_frames(cfg.read(base + "animation.cfg").decode("latin1"))
+    out = []
+    place = {"lower": (np.zeros(3), np.eye(3), lower_frame)}
+    for part in ("lower", "upper", "head"):
+        z = member(base + part + ".md3")
+        tags, surfaces = read_md3(z.read(base + part + ".md3"))
+        origin, axes, frame = place[part]
+        skin = {}
+        # the default skin; a character without one (the sorceress) in its red team's
+        skin_file = next((base + f"{part}_{k}.skin" for k in ("default", "red", "blue")
+                          if member(base + f"{part}_{k}.skin")), None)
+        zs = member(skin_file) if skin_file else None
+        for line in (zs.read(skin_file).decode("latin1").splitlines() if zs else []):
+            key, _, value = line.strip().partition(",")
+            if value:
+                skin[key.strip()] = value.strip()
+        for name, tri, st, xyz in surfaces:
+            local = xyz[min(frame, len(xyz) - 1)] if part != "head" else xyz[0]
+            texture = None
+            stem = os.path.splitext(skin.get(name, ""))[0]
+            for ext in (".tga", ".jpg", ".png"):
+                if stem and member(stem + ext):
+                    texture = stem + ext
+                    break
+            out.append((f"{part}_{name}", origin + local @ axes, tri, st, texture))
+        if part == "lower":
+            o, a = tags["tag_torso"][min(lower_frame, len(tags["tag_torso"]) - 1)]
+            place["upper"] = (o, a, upper_frame)
+        elif part == "upper":
+            o, a = tags["tag_head"][min(upper_frame, len(tags["tag_head"]) - 1)]
+            place["head"] = (origin + o @ axes, a @ axes, 0)
+    return out, member
+
+
+def build_openarena(samples, player, out_dir):
+    """The player as a .blend (kept when built before); None when the packages lack it."""
+    name = f"openarena_{player}"
+    target = os.path.join(out_dir, name + ".blend")
+    if os.path.exists(target):
+        return name, target
+    paks = [zipfile.ZipFile(samples.deb_path(p)) for p in OA_PAKS]
+    try:
+        if not any(f"models/players/{player}/head.md3" in z.namelist() for z in paks):
+            return name, None
+        parts, member = openarena_parts(paks, player)
+        samples.reset()
+        with tempfile.TemporaryDirectory() as tmp:
+            materials = {}
+            for part, positions, tri, st, texture in parts:
+                me = bpy.data.meshes.new(part)
+                # Quake's triangles wind clockwise seen from outside
+                me.from_pydata(positions.tolist(), [], tri[:, [0, 2, 1]].tolist())
+                layer = me.uv_layers.new(name="UVMap")
+                uv = np.c_[st[:, 0], 1.0 - st[:, 1]][tri[:, [0, 2, 1]]]
+                layer.data.foreach_set("uv", uv.reshape(-1).astype(np.float32))
+                if texture is not None:
+                    if texture not in materials:
+                        path = os.path.join(tmp, texture)
+                        os.makedirs(os.path.dirname(path), exist_ok=True)
+                        with open(path, "wb") as f:
+                            f.write(member(texture).read(texture))
+                        materials[texture] = samples.textured_material(os.path.basename(texture), path)
+                    me.materials.append(materials[texture])
+                me.validate()
+                me.polygons.foreach_set("use_smooth", np.ones(len(me.polygons), bool))
+                obj = bpy.data.objects.new(part, me)
+                bpy.context.scene.collection.objects.link(obj)
+            # Quake models look along +X: a quarter turn puts the face toward -Y, as the samples
+            samples.normalise(rotate_z_deg=-90.0)
+            for img in bpy.data.images:
+                if img.source == 'FILE' and not img.packed_file:
+                    img.pack()
+            bpy.ops.wm.save_as_mainfile(filepath=target, compress=True)
+    finally:
+        for z in paks:
+            z.close()
+    return name, target
+
+
 def fit(image, side=SIDE):
     """Nearest-neighbour resize of a square picture to side x side."""
     h, w = image.shape[:2]
@@ -120,7 +284,9 @@ def fit(image, side=SIDE):
     return image[ys][:, xs]
 
 
-def measure(name, path, settings):
+def measure(name, path, settings, body=False):
+    """Detect on the file; (row, tile). body: the tile adds the top fifth of the model (where a
+    body's head is) to the whole front view, textured and as weights."""
     bpy.ops.wm.open_mainfile(filepath=path, load_ui=False)
     objects = [o for o in bpy.context.view_layer.objects if o.type == 'MESH']
     t0 = time.perf_counter()
@@ -142,18 +308,56 @@ def measure(name, path, settings):
         a.data.foreach_set("color", np.c_[heat_colors(w), np.ones(len(w), np.float32)].ravel())
         o.data.color_attributes.active_color = a
         layers.append((o, a))
-    with BlenderRenderer(shown, pos, dataclasses.replace(settings, resolution=256)) as renderer:
-        textured = renderer.render(evaluate.FRONT, "realistic").image
-        heat = renderer.render(evaluate.FRONT, "weights").image
+    pictures = []
+    frames = [pos]
+    if body:
+        h = pos[:, 2]
+        frames.append(pos[h >= h.max() - 0.2 * (h.max() - h.min())])
+    for frame in frames:
+        with BlenderRenderer(shown, frame, dataclasses.replace(settings, resolution=256)) as renderer:
+            pictures += [fit(renderer.render(evaluate.FRONT, "realistic").image),
+                         fit(renderer.render(evaluate.FRONT, "weights").image)]
     for o, a in layers:
         o.data.color_attributes.remove(a)
-    return row, np.hstack([fit(textured), fit(heat)])
+    return row, np.hstack(pictures)
+
+
+def jobs(samples, family, cache):
+    """(family, name for messages, builder returning (name, path or None)) per character."""
+    out = []
+    if family in ("ufoai", "all"):
+        if os.path.exists(samples.deb_path(PK3)):
+            out += [("ufoai", f"models/{folder}/{stem}",
+                     lambda f=folder, st=stem, su=suffix: build(samples, f, st, su, cache))
+                    for folder, stem, suffix in HEADS]
+        elif family == "ufoai":
+            raise SystemExit(f"{samples.deb_path(PK3)} is missing: run `bash blend_samples/fetch.sh all` first")
+    if family in ("openarena", "all"):
+        if all(os.path.exists(samples.deb_path(p)) for p in OA_PAKS):
+            out += [("openarena", f"models/players/{player}",
+                     lambda pl=player: build_openarena(samples, pl, cache)) for player in OPENARENA]
+        elif family == "openarena":
+            raise SystemExit("the OpenArena packages are missing: run `bash blend_samples/fetch.sh heldout` first")
+    if not out:
+        raise SystemExit("no held-out family is fetched: run `bash blend_samples/fetch.sh heldout` first")
+    return out
+
+
+def sheet(tiles, path):
+    """The tiles, eight pictures to a line, as one PNG."""
+    per_row = max(1, 8 * SIDE // tiles[0].shape[1])
+    blank = np.zeros_like(tiles[0])
+    lines = [np.hstack(tiles[i:i + per_row] + [blank] * (per_row - len(tiles[i:i + per_row])))
+             for i in range(0, len(tiles), per_row)]
+    with open(path, "wb") as f:
+        f.write(encode_png(np.vstack(lines)))
 
 
 def main(argv):
     p = argparse.ArgumentParser()
+    p.add_argument("--family", choices=("ufoai", "openarena", "all"), default="all")
     p.add_argument("--out", default=os.path.join(ROOT, "build", "heldout"))
-    p.add_argument("--limit", type=int, default=None)
+    p.add_argument("--limit", type=int, default=None, help="at most this many characters per family")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     args = p.parse_args(argv)
     settings = from_pairs(args.set)
@@ -161,39 +365,42 @@ def main(argv):
     cache = os.path.join(ROOT, "blend_samples", "cache", "heldout")
     os.makedirs(cache, exist_ok=True)
     os.makedirs(args.out, exist_ok=True)
-    if not os.path.exists(samples.deb_path(PK3)):
-        raise SystemExit(f"{samples.deb_path(PK3)} is missing: run `bash blend_samples/fetch.sh all` first")
-    rows, tiles = [], []
-    for folder, stem, suffix in HEADS[:args.limit]:
+    rows, tiles, taken = [], {}, {}
+    for family, label, make in jobs(samples, args.family, cache):
+        taken[family] = taken.get(family, 0) + 1
+        if args.limit is not None and taken[family] > args.limit:
+            continue
         try:
-            name, path = build(samples, folder, stem, suffix, cache)
-        except Exception as exc:  # a file assimp cannot convert: the others go on
-            print(f"HELDOUT models/{folder}/{stem}: not built ({type(exc).__name__}: {exc})", flush=True)
+            name, path = make()
+        except Exception as exc:  # a file that does not convert: the others go on
+            print(f"HELDOUT {label}: not built ({type(exc).__name__}: {exc})", flush=True)
             continue
         if path is None:
             print(f"HELDOUT {name}: not in the package, skipped", flush=True)
             continue
-        row, tile = measure(name, path, settings)
+        row, tile = measure(name, path, settings, body=family == "openarena")
+        row["family"] = family
+        if family == "openarena":
+            row["human_face"] = OPENARENA[name.split("_", 1)[1]]
         rows.append(row)
-        tiles.append(tile)
+        tiles.setdefault(family, []).append(tile)
         print(f"HELDOUT {name:32s} {row['status']:7s} conf {row['confidence']:.2f} up {row['up_axis']:>2s}"
               f"{'' if row['up_axis_detected'] else '?'} renders {row['renders']:3d} {row['seconds']:5.2f} s "
               f"(detect {row['detect_seconds']:.2f}) face {row['face_vertices']}/{row['vertices']}", flush=True)
-    if tiles:
-        per_row = 4  # heads per line of the sheet, two pictures each
-        blank = np.zeros_like(tiles[0])
-        lines = [np.hstack(tiles[i:i + per_row] + [blank] * (per_row - len(tiles[i:i + per_row])))
-                 for i in range(0, len(tiles), per_row)]
-        with open(os.path.join(args.out, "heldout.png"), "wb") as f:
-            f.write(encode_png(np.vstack(lines)))
-    counts = {s: sum(r["status"] == s for r in rows) for s in ("ok", "no_face", "error")}
-    seconds = sorted(r["seconds"] for r in rows)
-    summary = {"settings": settings.to_dict(), "counts": counts, "heads": len(rows),
-               "median_seconds": seconds[len(seconds) // 2] if seconds else None, "rows": rows}
+    for family, family_tiles in tiles.items():
+        sheet(family_tiles, os.path.join(args.out, family + ".png"))
+    summary = {"settings": settings.to_dict(), "families": {}, "rows": rows}
+    for family in tiles:
+        mine = [r for r in rows if r["family"] == family]
+        seconds = sorted(r["seconds"] for r in mine)
+        summary["families"][family] = {
+            "characters": len(mine), "median_seconds": seconds[len(seconds) // 2],
+            "counts": {s: sum(r["status"] == s for r in mine) for s in ("ok", "no_face", "error")}}
+        print(f"HELDOUT {family}: {summary['families'][family]['counts']} of {len(mine)}; median "
+              f"{summary['families'][family]['median_seconds']} s in-process; sheet "
+              f"{os.path.join(args.out, family + '.png')}", flush=True)
     with open(os.path.join(args.out, "heldout.json"), "w") as f:
         json.dump(summary, f, indent=1)
-    print(f"HELDOUT {counts} of {len(rows)} heads; median {summary['median_seconds']} s in-process; "
-          f"sheet {os.path.join(args.out, 'heldout.png')}", flush=True)
 
 
 if __name__ == "__main__":
