@@ -422,6 +422,27 @@ def test_an_up_axis_from_boxes_that_are_not_a_face_is_not_reported_as_found(fk):
     assert "not confirmed" in r.message
 
 
+def test_level_0_keeps_z_when_most_of_the_boxes_score_says_so(fk):
+    """The up axis after level 0 is the boxes' vote, weighted by their scores: one strong box
+    whose landmarks say X (OpenArena's sarge: a face-like emblem painted sideways on his back)
+    does not outvote two weaker ones that say Z (his helmet's front); without any landmarks
+    there is no vote."""
+    pos, tris, _, _ = character()
+    det = Detection(Settings(passes=("shading",), refine=False), pos, tris, detector=LandmarkOracle(np.eye(3)))
+    eyes_mouth = {"Z": ([-1, 0, 1], [1, 0, 1], [0, 0, 0]), "X": ([1, 0, 1], [1, 0, -1], [0, 0, 0])}
+
+    def box(axis, score):
+        r, l, m = (np.array(p, float) for p in eyes_mouth[axis])
+        return {"neighbors": score, "marks": {0: r, 1: l, 3: m}}
+
+    det.boxes = [box("X", 0.75), box("Z", 0.66), box("Z", 0.51)]
+    assert det._axis_from_boxes() == "Z"
+    det.boxes = [box("X", 0.75), box("Z", 0.66)]
+    assert det._axis_from_boxes() == "X"
+    det.boxes = [{"neighbors": 0.9, "marks": {0: np.zeros(3)}}]
+    assert det._axis_from_boxes() is None
+
+
 def test_a_face_seen_from_few_of_the_directions_that_face_it_is_doubted(fk):
     """Confidence counts the sampling directions within 60 degrees of the face direction that
     found it: a 'face' found only almost head-on (as the goggled Mr. Fixit's) scores lower."""

@@ -687,14 +687,18 @@ class Detection:
         return nearest_axis(best[1]), renders
 
     def _axis_from_boxes(self):
-        """The axis nearest to mouth -> between the eyes of the best-scoring box whose eyes and
-        mouth landed on the surface, or None."""
-        best = None
+        """The axis the boxes so far vote for, or None: each box whose eyes and mouth landed on
+        the surface votes with its score for the axis nearest to its mouth -> between the eyes.
+        A vote, not the best box: a face-like emblem painted sideways on a back (OpenArena's
+        sarge) gave the best box and said X, then -X from the next direction, while the
+        helmet's front and most of the score said Z."""
+        votes = {}
         for b in self.boxes:
             k = [b["marks"].get(i) for i in (0, 1, 3)]
-            if all(p is not None for p in k) and (best is None or b["neighbors"] > best[0]):
-                best = (b["neighbors"], face_up(*k))
-        return None if best is None else nearest_axis(best[1])
+            if all(p is not None for p in k):
+                axis = nearest_axis(face_up(*k))
+                votes[axis] = votes.get(axis, 0.0) + float(b["neighbors"])
+        return max(votes, key=votes.get) if votes else None
 
     def _forget_views(self):
         """Drop what the views so far found (rendered with a wrong up axis)."""
@@ -703,8 +707,8 @@ class Detection:
         self.scores = np.zeros(len(self.positions), np.float32)
 
     def _choose_up(self, renderer, progress):
-        """AUTO up axis. Level 0 of the sampling with Z assumed comes first: when its best face's
-        landmarks say Z, nothing more is rendered (most files are Z-up). Otherwise the six-view
+        """AUTO up axis. Level 0 of the sampling with Z assumed comes first: when its boxes
+        vote Z (_axis_from_boxes), nothing more is rendered (most files are Z-up). Otherwise the six-view
         probe decides, and a level 0 rendered under a wrong axis is forgotten. Returns the
         number of sampling levels already done."""
         done = 0
