@@ -14,7 +14,9 @@ blend_samples/cache/heldout/:
   heldout`): whole low-poly bodies whose faces are mostly paint on a few triangles, humans
   and non-humans (a penguin, a gargoyle, a skeleton robot, a merman), each assembled from its
   three MD3 parts (legs in their idle frame, torso standing, head on the torso's tag) with its
-  default skin. Which of them has a human face is said in OPENARENA below, judged from the
+  default skin, whose shader names are looked up in the game's shader scripts (texture, and
+  alpha-tested or alpha-blended first stages as cut-out materials; every other alpha unused,
+  as the game draws it). Which of them has a human face is said in OPENARENA below, judged from the
   textured front pictures before any detection result was looked at.
 There is no hand-set face box for them: per character the status, confidence, up axis,
 renders and seconds, and a contact sheet per family (DIR/<family>.png: the textured front
@@ -61,13 +63,14 @@ OPENARENA = {
     "kyonshi": True,      # painted face under a wide hat brim
     "liz": False,         # a lizard woman
     "major": True,        # a woman, black hair
-    "merman": False,      # a fish man (parts of it render invisible: alpha textures)
+    "merman": False,      # a fish man
     "penguin": True,      # a man in a hood and sunglasses
     "sarge": False,       # a closed helmet with a visor
     "sergei": True,       # a man, spiky hair
     "skelebot": False,    # a robot with a skull
     "smarine": False,     # a robot
-    "sorceress": True,    # a pale face under a pointed hood (her red team's skin: she has no default)
+    "sorceress": True,    # a face under a pointed hood (judged untextured, before the skins' shader
+                          # names were looked up; her red team's skin: she has no default)
     "tony": True,         # a man in a fedora
 }
 SIDE = 160  # px per picture on the contact sheet
@@ -187,15 +190,52 @@ def stand_frames(cfg):
     return rows[11][0], rows[22][0] - (rows[13][0] - rows[6][0])
 
 
+def q3_shaders(paks):
+    """Quake III shader scripts (scripts/*.shader): name -> (texture of the first stage, whether
+    that stage is alpha-tested). Skins name shaders, not files; a name without a script is its
+    own texture, drawn opaque (the engine's default shader)."""
+    out = {}
+    for z in paks:
+        for member in z.namelist():
+            if not (member.startswith("scripts/") and member.endswith(".shader")):
+                continue
+            text = re.sub(r"//[^\n]*", "", z.read(member).decode("latin1"))
+            depth, name, stage, first = 0, None, [], None
+            for token in re.findall(r"\{|\}|[^\s{}]+(?:[ \t]+[^\s{}]+)*", text):
+                if token == "{":
+                    depth += 1
+                    stage = []
+                elif token == "}":
+                    if depth == 2 and first is None:
+                        first = stage
+                    depth -= 1
+                    if depth == 0 and name is not None:
+                        maps = [t.split(None, 1)[1].replace("\\", "/").lstrip("/") for t in first or []
+                                if t.lower().startswith("map ")]
+                        # the first stage's alpha shows: alpha-tested, or blended by it (the merman's fins)
+                        alpha = any(t.lower().startswith("alphafunc") or (
+                            t.lower().startswith("blendfunc") and ("blend" in t.lower()[9:] or "src_alpha" in t.lower()))
+                            for t in first or [])
+                        if maps and not maps[0].startswith("$"):
+                            out[name.lower()] = (maps[0], alpha)
+                        name, first = None, None
+                elif depth == 0:
+                    name = token.strip()
+                elif depth == 2:
+                    stage.append(token.strip())
+    return out
+
+
 def openarena_parts(paks, player):
     """The player's surfaces, posed and put together: [(name, positions, triangles, UVs, texture
-    member)] in the legs' model space."""
+    member, alpha-tested)] in the legs' model space."""
     def member(name):
         for z in paks:
             if name in z.namelist():
                 return z
         return None
     base = f"models/players/{player}/"
+    shaders = q3_shaders(paks)
     cfg = member(base + "animation.cfg")
     upper_frame, lower_frame = stand_frames(cfg.read(base + "animation.cfg").decode("latin1"))
     out = []
@@ -215,13 +255,16 @@ def openarena_parts(paks, player):
                 skin[key.strip()] = value.strip()
         for name, tri, st, xyz in surfaces:
             local = xyz[min(frame, len(xyz) - 1)] if part != "head" else xyz[0]
-            texture = None
-            stem = os.path.splitext(skin.get(name, ""))[0]
+            texture, alpha = None, False
+            stem = os.path.splitext(skin.get(name, "").replace("\\", "/").lstrip("/"))[0]
+            if stem.lower() in shaders:  # the skin names a shader (the sorceress' reddrowhair: reddrowhead.tga)
+                path, alpha = shaders[stem.lower()]
+                stem = os.path.splitext(path)[0]
             for ext in (".tga", ".jpg", ".png"):
                 if stem and member(stem + ext):
                     texture = stem + ext
                     break
-            out.append((f"{part}_{name}", origin + local @ axes, tri, st, texture))
+            out.append((f"{part}_{name}", origin + local @ axes, tri, st, texture, alpha))
         if part == "lower":
             o, a = tags["tag_torso"][min(lower_frame, len(tags["tag_torso"]) - 1)]
             place["upper"] = (o, a, upper_frame)
@@ -245,7 +288,7 @@ def build_openarena(samples, player, out_dir):
         samples.reset()
         with tempfile.TemporaryDirectory() as tmp:
             materials = {}
-            for part, positions, tri, st, texture in parts:
+            for part, positions, tri, st, texture, alpha in parts:
                 me = bpy.data.meshes.new(part)
                 # Quake's triangles wind clockwise seen from outside
                 me.from_pydata(positions.tolist(), [], tri[:, [0, 2, 1]].tolist())
@@ -253,13 +296,19 @@ def build_openarena(samples, player, out_dir):
                 uv = np.c_[st[:, 0], 1.0 - st[:, 1]][tri[:, [0, 2, 1]]]
                 layer.data.foreach_set("uv", uv.reshape(-1).astype(np.float32))
                 if texture is not None:
-                    if texture not in materials:
+                    if (texture, alpha) not in materials:
                         path = os.path.join(tmp, texture)
                         os.makedirs(os.path.dirname(path), exist_ok=True)
                         with open(path, "wb") as f:
                             f.write(member(texture).read(texture))
-                        materials[texture] = samples.textured_material(os.path.basename(texture), path)
-                    me.materials.append(materials[texture])
+                        mat = samples.textured_material(os.path.basename(texture), path)
+                        if alpha:  # alphaFunc in its shader: cut out where the alpha is low (hair)
+                            nodes = mat.node_tree.nodes
+                            tex = next(n for n in nodes if n.type == 'TEX_IMAGE')
+                            mat.node_tree.links.new(tex.outputs["Alpha"], nodes["Principled BSDF"].inputs["Alpha"])
+                            mat.blend_method = 'CLIP'
+                        materials[texture, alpha] = mat
+                    me.materials.append(materials[texture, alpha])
                 me.validate()
                 me.polygons.foreach_set("use_smooth", np.ones(len(me.polygons), bool))
                 obj = bpy.data.objects.new(part, me)
