@@ -6,7 +6,10 @@
 - a hat brim over the eyes (a thin disc just above the MakeHuman eyes, part of the
   character): the face keeps its weights, the brim gets little;
 - a head whose faces point inward (flipped normals, as one UFO:AI civilian head is wound):
-  weighted as the same head wound outward, not on the back of the head.
+  weighted as the same head wound outward, not on the back of the head;
+- the painted face with a mask in its texture's alpha that the material does not use (as
+  OpenArena's merman, or gloss in an albedo's alpha): found as without it, and the image's
+  alpha mode is as it was afterwards.
 """
 import math
 import os
@@ -83,6 +86,28 @@ def test_a_face_painted_on_a_cube_head():
         fkt.check(err < 0.05 * HEAD, f"{name} lands where it is painted ({p.round(3)} vs {want.round(3)}, "
                                      f"{err / HEAD:.3f} of the head)")
     fkt.check(result.metrics.up_axis == "Z", f"up axis {result.metrics.up_axis}")
+
+
+def test_a_painted_face_whose_alpha_holds_a_mask():
+    obj = painted_figure()
+    tex = obj.data.materials[0].node_tree.nodes.active
+    w, h = tex.image.size
+    px = np.empty(w * h * 4, np.float32)
+    tex.image.pixels.foreach_get(px)
+    px = px.reshape(-1, 4)
+    px[:, 3] = 0.0  # a mask nothing draws with (Workbench drops texels of alpha 0; the material shows them)
+    img = bpy.data.images.new("Gloss in alpha", w, h, alpha=True)
+    img.pixels.foreach_set(px.ravel())
+    img.pack()
+    tex.image = img
+    mode = img.alpha_mode
+    result = DetectJob(bpy.context, Settings(), objects=[obj]).run(report=lambda m: None)
+    fkt.check(result.status == "ok", f"painted face, mask in alpha: {result.message}")
+    pos = np.array([v.co for v in obj.data.vertices])
+    front = (pos[:, 1] < -HEAD / 2 + 1e-6) & (pos[:, 2] > TOP - HEAD - 1e-6)
+    fkt.check(result.weights[front].min() >= 0.5, f"mask in alpha: the painted face is important "
+                                                  f"({result.weights[front].round(2)})")
+    fkt.check(img.alpha_mode == mode, f"mask in alpha: the image's alpha mode is back ({img.alpha_mode})")
 
 
 def test_a_hat_brim_over_the_eyes():

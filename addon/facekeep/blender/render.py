@@ -123,6 +123,26 @@ def turn_outward(me):
     me.update()
 
 
+def unused_alpha_images(objects):
+    """Images on these objects' materials whose alpha channel no material showing them uses
+    (no image node of theirs has its Alpha output linked). Workbench's texture colour cuts
+    holes wherever such an alpha is low, although Blender's own materials draw those images
+    opaque: OpenArena's merman keeps a mask in its skin's alpha (mean 0.18), so its head and
+    torso vanished from the textured pass; a texture with gloss in its alpha (Unity's
+    smoothness-in-albedo) would punch holes into a face the same way."""
+    used, unused = set(), set()
+    for o in objects:
+        for slot in getattr(o, "material_slots", ()):
+            m = slot.material
+            if m is None or not m.use_nodes or m.node_tree is None:
+                continue
+            for node in m.node_tree.nodes:
+                if node.type == 'TEX_IMAGE' and node.image is not None:
+                    (used if node.outputs["Alpha"].is_linked else unused).add(node.image)
+    # (an image without an alpha plane, 8/24/48/96 bits per pixel, has nothing to cut; 16: grey + alpha)
+    return [img for img in unused - used if img.alpha_mode != "NONE" and img.depth in (16, 32, 64, 128)]
+
+
 class BlenderRenderer:
     """bake=True shows frozen copies of the evaluated meshes: a render then never
     re-evaluates the modifier stacks (a Subdivision Surface at level 3 on a 14k-vertex
@@ -147,6 +167,7 @@ class BlenderRenderer:
         self.had_render_result = "Render Result" in bpy.data.images
         self.path = None
         self.warnings = []  # what the run should report (an object rendered turned outward)
+        self.alpha_modes = []  # (image, alpha mode) to put back: images drawn opaque while open
 
     # -- set-up and clean-up ------------------------------------------------------------
 
@@ -201,6 +222,16 @@ class BlenderRenderer:
         sh.show_backface_culling = True  # the inside of an open shell must not read as a face
         sh.show_object_outline = False
         sh.show_specular_highlight = True
+        if compat.engine_id(s.engine) == 'BLENDER_WORKBENCH':
+            # the textured pass draws images as the materials do: opaque where no material
+            # uses their alpha (put back in close())
+            for img in unused_alpha_images(self.objects):
+                try:
+                    mode = img.alpha_mode
+                    img.alpha_mode = 'NONE'
+                except (AttributeError, TypeError, RuntimeError):  # linked, read-only
+                    continue
+                self.alpha_modes.append((img, mode))
         os.makedirs(self.temp_dir, exist_ok=True)
         fd, self.path = tempfile.mkstemp(prefix="facekeep_", suffix=".bmp", dir=self.temp_dir)
         os.close(fd)
@@ -245,6 +276,12 @@ class BlenderRenderer:
         copy.data = proxy
 
     def close(self):
+        for img, mode in reversed(self.alpha_modes):
+            try:
+                img.alpha_mode = mode
+            except ReferenceError:  # the image is gone
+                pass
+        self.alpha_modes.clear()
         for collection, block in reversed(self.created):
             try:
                 collection.remove(block)
