@@ -1,6 +1,7 @@
 """facekeep.core without Blender: settings, the detection loop with a fake renderer and
 an oracle detector, the weight shaping, batch arguments and the report's measures."""
 import json
+import math
 import types
 
 import numpy as np
@@ -416,10 +417,48 @@ def test_an_up_axis_from_boxes_that_are_not_a_face_is_not_reported_as_found(fk):
     oracle.renderer = renderer
     list(det.run(renderer))
     r = det.result
-    assert det.up_found and r.metrics.up_axis == "Y"  # the probe's choice, used for the views
-    assert r.status == "no_face" and not r.metrics.up_axis_detected
-    assert any("up axis Y" in w and "not confirmed" in w for w in r.metrics.warnings), r.metrics.warnings
-    assert "not confirmed" in r.message
+    # the probe's Y found no face, so Z was searched too (and found none either)
+    assert r.metrics.up_axis == "Z" and not det.up_found and not r.metrics.up_axis_detected
+    assert r.status == "no_face"
+    assert any("up axis Y" in w and "searched again" in w for w in r.metrics.warnings), r.metrics.warnings
+    assert "searched again" in r.message
+    assert r.metrics.probe_renders > 6  # the probe and the search under Y
+
+
+class UprightOracle(LandmarkOracle):
+    """The LandmarkOracle that, like BlazeFace, sees a face only upright in the image: the
+    camera's up within 45 degrees of the face's."""
+
+    def detect(self, image):
+        cam_up = np.linalg.inv(self.renderer.last.view)[:3, 1]
+        if cam_up @ (self.rotation @ np.array([0, 0, 1.0])) < math.cos(math.radians(45)):
+            return types.SimpleNamespace(boxes=np.zeros((0, 5), np.float32), cascade=np.zeros(0, np.int32),
+                                         landmarks=np.zeros((0, 6, 2), np.float32))
+        return super().detect(image)
+
+
+def test_a_probed_axis_under_which_nothing_is_found_gives_way_to_z(fk):
+    """Level 0 does not vote Z and the probe says X (OpenArena's merman: its best probe box lay
+    on its hands); nothing is found under X, so Z is searched again, and the face found there
+    is the run's, as an upright run's."""
+    out = {}
+    for name in ("upright", "probed X"):
+        pos, tris, _, _ = character()
+        oracle = UprightOracle()
+        det = Detection(Settings(passes=("shading",), refine=False), pos, tris, detector=oracle)
+        if name == "probed X":
+            det._axis_from_boxes = lambda: None
+            det._probe_up = lambda renderer: ("X", 6)
+        renderer = FakeRenderer(det.frame_points)
+        oracle.renderer = renderer
+        list(det.run(renderer))
+        out[name] = det
+    upright, probed = out["upright"].result, out["probed X"].result
+    assert upright.status == probed.status == "ok"
+    assert probed.metrics.up_axis == "Z" and not probed.metrics.up_axis_detected
+    assert any("up axis X" in w for w in probed.metrics.warnings), probed.metrics.warnings
+    assert np.abs(upright.weights - probed.weights).max() < 0.05
+    assert probed.metrics.renders > upright.metrics.renders
 
 
 def test_level_0_keeps_z_when_most_of_the_boxes_score_says_so(fk):

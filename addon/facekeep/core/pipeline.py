@@ -591,16 +591,9 @@ class Detection:
         status = "ok"
         message = (f"face found: {metrics.face_vertices} vertices, confidence {confidence:.2f}, "
                    f"{len(self.boxes)} boxes in {metrics.views} views")
-        if not self.boxes:
-            status, message = "no_face", "no face was detected in any view"
-        elif agree_dirs < MIN_AGREEING_DIRECTIONS:
-            status = "no_face"
-            message = (f"no reliable face: boxes from only {agree_dirs} direction(s) agree, "
-                       f"{MIN_AGREEING_DIRECTIONS} are needed ({len(self.boxes)} boxes)")
-        elif not region.any() or confidence < s.min_confidence:
-            status = "no_face"
-            message = (f"no reliable face: confidence {confidence:.2f} is below {s.min_confidence:.2f} "
-                       f"({len(self.boxes)} boxes, {agree_dirs} agreeing directions)")
+        reason = self._no_face(region, confidence, agree_dirs)
+        if reason is not None:
+            status, message = "no_face", reason
         if status == "no_face":
             weights = np.zeros_like(weights)
             if self.up_found:
@@ -735,19 +728,62 @@ class Detection:
 
     def run(self, renderer):
         # WHEN_NEEDED: the first pass alone until it agrees too little (core.settings)
-        self.active_passes = tuple(self.settings.passes if self.settings.more_passes == "ALWAYS"
-                                   else self.settings.passes[:1])
+        first_passes = tuple(self.settings.passes if self.settings.more_passes == "ALWAYS"
+                             else self.settings.passes[:1])
+        self.active_passes = first_passes
         levels = self.levels()
         per_view = len(self.active_passes)
         refine_renders = (self.settings.refine_views if self.settings.refine else 0) * per_view
-        progress = [0, sum(len(d) for d in levels) * per_view + refine_renders]
+        total = sum(len(d) for d in levels) * per_view + refine_renders
+        progress = [0, total]
         done = 0
-        if self.settings.up_axis == "AUTO":
+        auto = self.settings.up_axis == "AUTO"
+        if auto:
             done = yield from self._choose_up(renderer, progress)
             if done == 0:
                 progress[0] = 0
+        filtered, info = yield from self._search(renderer, progress, done)
+        if auto and self.settings.up_axis != "Z" and not self._found(filtered):
+            # the probe's axis is confirmed only by a face found under it; with none, the
+            # file's own Z is the better bet (OpenArena's merman: the probe's best box, on
+            # its hands, said X and nothing was found; under Z its face is, at 0.74)
+            probed = self.settings.up_axis
+            self._forget_views()
+            self.settings = dataclasses.replace(self.settings, up_axis="Z")
+            self.up_found = False
+            self.warnings.append(f"no face under the up axis {probed} that the probe suggested; Z was "
+                                 "searched again")
+            self.active_passes = first_passes
+            progress[:] = [0, total]
+            filtered, info = yield from self._search(renderer, progress, 0)
+        self.result = self._finish(filtered, info)
+        yield Progress(progress[1], progress[1], self.result.message)
+
+    def _found(self, filtered):
+        """Whether these region weights would be reported as a face."""
+        region = filtered > 0
+        confidence, _, agree_dirs, _, _ = self._agreement(region)
+        return self._no_face(region, confidence, agree_dirs) is None
+
+    def _no_face(self, region, confidence, agree_dirs):
+        """Why the region is not a face (the message), or None when it is."""
+        if not self.boxes:
+            return "no face was detected in any view"
+        if agree_dirs < MIN_AGREEING_DIRECTIONS:
+            return (f"no reliable face: boxes from only {agree_dirs} direction(s) agree, "
+                    f"{MIN_AGREEING_DIRECTIONS} are needed ({len(self.boxes)} boxes)")
+        if not region.any() or confidence < self.settings.min_confidence:
+            return (f"no reliable face: confidence {confidence:.2f} is below {self.settings.min_confidence:.2f} "
+                    f"({len(self.boxes)} boxes, {agree_dirs} agreeing directions)")
+        return None
+
+    def _search(self, renderer, progress, done):
+        """The views under the current up axis (sampling levels from `done`, head views, more
+        passes, close-ups); returns the face region's (filtered, info)."""
         s = self.settings
         levels = self.levels()
+        per_view = len(self.active_passes)
+        refine_renders = (s.refine_views if s.refine else 0) * per_view
         for number, directions in enumerate(levels):
             if number >= done:
                 yield from self._views(renderer, directions, "sampling", None, f"view (level {number})", progress)
@@ -784,5 +820,4 @@ class Detection:
             progress[1] = progress[0] + len(dirs) * per_view
             yield from self._views(renderer, dirs, "refine", self.positions[region], "close-up", progress)
             filtered, info = self._timed_region()
-        self.result = self._finish(filtered, info)
-        yield Progress(progress[1], progress[1], self.result.message)
+        return filtered, info
