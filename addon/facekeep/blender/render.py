@@ -262,7 +262,10 @@ class BlenderRenderer:
         """Every final render re-extracts its meshes for drawing (about 4 s per million
         triangles on llvmpipe): show a mesh above PROXY_TRIANGLES through a proxy decimated
         once (visibility still uses the full mesh)."""
-        tris = sum(len(p.vertices) - 2 for p in copy.data.polygons)
+        polygons = copy.data.polygons
+        totals = np.empty(len(polygons), np.int32)
+        polygons.foreach_get("loop_total", totals)
+        tris = int(totals.sum()) - 2 * len(polygons)  # (a Python loop: 1.4 ms on MakeHuman, this 0.5)
         if tris <= self.PROXY_TRIANGLES:
             return
         mod = copy.modifiers.new("FaceKeep proxy", 'DECIMATE')
