@@ -306,6 +306,30 @@ def test_hostile_meshes_are_clear_errors_or_lods():
     r1, r2 = report["ratios"]
     fkt.check(r1["objects"] == ["Body_LOD1", "Card_LOD1"] and r1["dropped"] == [], f"at 0.5: {r1}")
     fkt.check(r2["objects"] == ["Body_LOD2"] and r2["dropped"] == ["Card"], f"at 0.02: {r2}")
+    notes = lod.report_notes(report)
+    fkt.check(any("no triangles were left for Card" in n for n in notes), f"the dropped card is a note: {notes}")
+
+
+def test_a_ratio_the_seams_do_not_allow_is_said():
+    """A grid whose every quad is its own UV island (every edge a UV seam, as on some game
+    meshes): the simplifier stops above the target rather than open a seam, the report keeps
+    both counts and the note says so; the LOD is made all the same."""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    fkt.register()
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=10, y_subdivisions=10)
+    grid = bpy.context.active_object
+    grid.name = "Tiles"
+    uv = grid.data.uv_layers.active.data
+    for poly in grid.data.polygons:
+        for k, li in enumerate(poly.loop_indices):
+            uv[li].uv = (poly.index + (k in (1, 2)) * 0.5, (k in (2, 3)) * 0.5)
+    report = lod.make_lods(bpy.context, [grid], (0.1,), "FaceKeep")
+    r = report["ratios"][0]
+    fkt.check(r["target_triangles"] == round(0.1 * r["input_triangles"]) and r["triangles"] > r["target_triangles"],
+              f"stopped above the target: {r['triangles']} of {r['target_triangles']}")
+    notes = lod.report_notes(report)
+    fkt.check(any("stopped at" in n and str(r["target_triangles"]) in n for n in notes), f"said: {notes}")
+    fkt.check(r["objects"] == ["Tiles_LOD1"], f"the LOD is made: {r['objects']}")
 
 
 def test_batch_flag():

@@ -127,6 +127,7 @@ def process(path, name, job, settings, out):
             if job.get("lods"):
                 t = time.perf_counter()
                 lods = lod.make_lods(bpy.context, objs, job["lods"], settings.group_name)
+                lods["notes"] = lod.report_notes(lods)  # (also in the message below)
                 lod_objects = [bpy.data.objects[n] for r in lods["ratios"] for n in r["objects"]]
                 timings["lods"] = round(time.perf_counter() - t, 4)
             t = time.perf_counter()
@@ -154,7 +155,8 @@ def process(path, name, job, settings, out):
         per_object.append({"name": o.name, "vertices": len(w), "face_vertices": int((w >= 0.5).sum())})
     m = result.metrics
     timings["total"] = round(time.perf_counter() - t0, 4)
-    return {"input": os.path.abspath(path), "name": name, "status": result.status, "message": result.message,
+    message = "; ".join([result.message] + (lods["notes"] if lods else []))
+    return {"input": os.path.abspath(path), "name": name, "status": result.status, "message": message,
             "objects": per_object, "views": m.views, "renders": m.renders, "boxes": m.boxes,
             "confidence": m.confidence, "biased_max_score": m.biased_max_score, "metrics": m.to_dict(),
             "seconds": timings, "settings": settings.to_dict(), "outputs": outputs, "lods": lods}

@@ -274,7 +274,8 @@ def plan_lods(objects, group_name, ratios, factor=None, keep_positions=False, na
             near = res.resample_triangle[s0:s0 + len(w.positions)]
             resample = (np.where(near >= 0, near - t0, -1), res.resample_weights[s0:s0 + len(w.positions)])
             per_object[o.name] = (w, res.triangles[mine] - s0, local, res.source[mine] - t0, resample)
-        plans.append((ratio, per_object, {"triangles": int(len(res.triangles)), "input_triangles": int(len(triangles)),
+        plans.append((ratio, per_object, {"triangles": int(len(res.triangles)), "target_triangles": target,
+                                          "input_triangles": int(len(triangles)),
                                           "error": float(res.error), "seconds": round(seconds, 4)}))
     return plans
 
@@ -317,6 +318,21 @@ def _copy_shape_keys(obj, lod_obj, kept, moved):
         if kb.relative_key is not None and kb.relative_key.name in made:
             made[kb.name].relative_key = made[kb.relative_key.name]
     lod_obj.data.shape_keys.use_relative = keys.use_relative
+
+
+def report_notes(report):
+    """What an artist should hear about a make_lods report: objects a ratio left without
+    triangles, and ratios the simplifier could not reach (it stops when every collapse left
+    would open a UV seam or an open border or flip a triangle: a low-poly game mesh made of
+    separate parts, as OpenArena's, stops at 0.1 with about 1.4x the triangles asked)."""
+    notes = []
+    for r in report["ratios"]:
+        if r["triangles"] > r.get("target_triangles", r["triangles"]):
+            notes.append(f"at {r['ratio']:g} the simplifier stopped at {r['triangles']} triangles of the "
+                         f"{r['target_triangles']} asked (UV seams and open borders hold the rest)")
+        if r["dropped"]:
+            notes.append(f"at {r['ratio']:g} no triangles were left for {', '.join(r['dropped'])} (no LOD made)")
+    return notes
 
 
 def make_lods(context, objects, ratios, group_name, factor=None, progress=None):

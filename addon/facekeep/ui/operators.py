@@ -202,10 +202,9 @@ class OBJECT_OT_facekeep_make_lods(_CharacterOperator, bpy.types.Operator):
         finally:
             wm.progress_end()
         counts = ", ".join(f"{r['ratio']:g}: {r['triangles']}" for r in report["ratios"])
-        dropped = "; ".join(f"at {r['ratio']:g} no triangles were left for {', '.join(r['dropped'])} (no LOD made)"
-                            for r in report["ratios"] if r["dropped"])
-        self.report({'WARNING'} if dropped else {'INFO'},
-                    f"FaceKeep: LODs of {len(objects)} object(s), triangles {counts}" + (f"; {dropped}" if dropped else ""))
+        notes = "; ".join(lod.report_notes(report))
+        self.report({'WARNING'} if notes else {'INFO'},
+                    f"FaceKeep: LODs of {len(objects)} object(s), triangles {counts}" + (f"; {notes}" if notes else ""))
         return {'FINISHED'}
 
 
