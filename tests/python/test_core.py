@@ -417,12 +417,13 @@ def test_an_up_axis_from_boxes_that_are_not_a_face_is_not_reported_as_found(fk):
     oracle.renderer = renderer
     list(det.run(renderer))
     r = det.result
-    # the probe's Y found no face, so Z was searched too (and found none either)
-    assert r.metrics.up_axis == "Z" and not det.up_found and not r.metrics.up_axis_detected
-    assert r.status == "no_face"
-    assert any("up axis Y" in w and "searched again" in w for w in r.metrics.warnings), r.metrics.warnings
-    assert "searched again" in r.message
-    assert r.metrics.probe_renders > 6  # the probe and the search under Y
+    # the probe's Y found no face, so Z was searched too, found none either, and the report is
+    # the first search's (the probe's Y, not confirmed)
+    assert det.up_found and r.metrics.up_axis == "Y"
+    assert r.status == "no_face" and not r.metrics.up_axis_detected
+    assert any("up axis Y" in w and "not confirmed" in w for w in r.metrics.warnings), r.metrics.warnings
+    assert any("up axis Y; Z was searched too" in w for w in r.metrics.warnings), r.metrics.warnings
+    assert "not confirmed" in r.message
 
 
 class UprightOracle(LandmarkOracle):
@@ -480,6 +481,31 @@ def test_level_0_keeps_z_when_most_of_the_boxes_score_says_so(fk):
     assert det._axis_from_boxes() == "X"
     det.boxes = [{"neighbors": 0.9, "marks": {0: np.zeros(3)}}]
     assert det._axis_from_boxes() is None
+
+
+def test_a_level_0_vote_for_z_that_finds_nothing_lets_the_probe_decide(fk):
+    """Lying on its back, but level 0's stray boxes vote Z (OpenArena's sergei): nothing is
+    found under Z, so the probe runs after all, says Y, and the face is found under Y as in
+    the upright run."""
+    lie = np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], float)
+    out = {}
+    for name, rotation in (("upright", np.eye(3)), ("lying", lie)):
+        pos, tris, _, _ = character()
+        pos = (pos.astype(np.float64) @ rotation.T).astype(np.float32)
+        oracle = UprightOracle(rotation)
+        det = Detection(Settings(passes=("shading",), refine=False), pos, tris, detector=oracle)
+        if name == "lying":
+            det._axis_from_boxes = lambda: "Z"
+        renderer = FakeRenderer(det.frame_points)
+        oracle.renderer = renderer
+        list(det.run(renderer))
+        out[name] = det
+    upright, lying = out["upright"].result, out["lying"].result
+    assert upright.status == lying.status == "ok"
+    assert (lying.metrics.up_axis, lying.metrics.up_axis_detected) == ("Y", True)
+    assert any("up axis Z; Y (the probe's) was searched too" in w for w in lying.metrics.warnings), \
+        lying.metrics.warnings
+    assert np.abs(upright.weights - lying.weights).max() < 0.05
 
 
 def test_a_face_seen_from_few_of_the_directions_that_face_it_is_doubted(fk):

@@ -205,6 +205,20 @@ def nearest_axis(v):
     return max(UP_AXES, key=lambda n: float(np.asarray(UP_AXES[n], np.float64) @ np.asarray(v, np.float64)))
 
 
+def vote_axis(faces):
+    """The up axis that faces vote for, or None: each (score, mouth -> between the eyes) votes
+    its score for the axis nearest to its direction. A vote, not the best face: a face-like
+    emblem painted sideways on a back (OpenArena's sarge) gave the best box and said X, then -X
+    from the next direction, while the helmet's front and most of the score said Z; seen from
+    above, a lying kyonshi's painted face scored 0.80 both upright and upside down."""
+    votes = {}
+    for score, up in faces:
+        if np.linalg.norm(up) > 0:
+            axis = nearest_axis(up)
+            votes[axis] = votes.get(axis, 0.0) + float(score)
+    return max(votes, key=votes.get) if votes else None
+
+
 def smoothstep(x):
     t = np.clip(np.asarray(x, np.float32), 0.0, 1.0)
     return (t * t * (3.0 - 2.0 * t)).astype(np.float32)
@@ -289,6 +303,7 @@ class Detection:
         self.renders = 0
         self.probe_renders = 0    # AUTO up axis: the probe's images
         self.up_found = False     # AUTO found the up axis (else Z was assumed)
+        self.probed = False       # AUTO: the six-view probe has run
         self.result = None
         self.timings["prepare"] += time.perf_counter() - t
 
@@ -639,10 +654,10 @@ class Detection:
 
     def _probe_up(self, renderer):
         """AUTO up axis: render the character from the six axis directions, search each image
-        at four quarter turns with the detector's landmarks, cast the best face's eyes and
-        mouth onto the surface, and take the axis nearest to mouth -> between the eyes.
+        at four quarter turns with the detector's landmarks, cast every face's eyes and mouth
+        onto the surface, and take the axis they vote for (vote_axis).
         Returns (axis name or None, renders)."""
-        best, renders = None, 0
+        faces, renders = [], 0
         detector = getattr(self.detector, "landmark_detector", self.detector)
         if detector is None:
             return None, 0
@@ -661,7 +676,7 @@ class Detection:
                 if marks is None:
                     continue
                 for box, pts in zip(found.boxes, marks):
-                    if not np.isfinite(pts).all() or (best is not None and box[4] <= best[0]):
+                    if not np.isfinite(pts).all():
                         continue
                     pts = pts[[0, 1, 3]].astype(np.float64)  # eyes and mouth, back to this image's pixels
                     for _ in range(k):
@@ -671,27 +686,19 @@ class Detection:
                     if not np.isfinite(hit).all():
                         continue
                     p3 = origins + hit[:, None] * dirs
-                    up = face_up(p3[0], p3[1], p3[2])
-                    if np.linalg.norm(up) > 0:
-                        best = (float(box[4]), up / np.linalg.norm(up))
+                    faces.append((float(box[4]), face_up(p3[0], p3[1], p3[2])))
             self.timings["detect"] += time.perf_counter() - t
-        if best is None:
-            return None, renders
-        return nearest_axis(best[1]), renders
+        return vote_axis(faces), renders
 
     def _axis_from_boxes(self):
-        """The axis the boxes so far vote for, or None: each box whose eyes and mouth landed on
-        the surface votes with its score for the axis nearest to its mouth -> between the eyes.
-        A vote, not the best box: a face-like emblem painted sideways on a back (OpenArena's
-        sarge) gave the best box and said X, then -X from the next direction, while the
-        helmet's front and most of the score said Z."""
-        votes = {}
+        """The axis the boxes so far vote for (vote_axis: each box whose eyes and mouth landed
+        on the surface, with its score), or None."""
+        faces = []
         for b in self.boxes:
             k = [b["marks"].get(i) for i in (0, 1, 3)]
             if all(p is not None for p in k):
-                axis = nearest_axis(face_up(*k))
-                votes[axis] = votes.get(axis, 0.0) + float(b["neighbors"])
-        return max(votes, key=votes.get) if votes else None
+                faces.append((b["neighbors"], face_up(*k)))
+        return vote_axis(faces)
 
     def _forget_views(self):
         """Drop what the views so far found (rendered with a wrong up axis)."""
@@ -701,9 +708,9 @@ class Detection:
 
     def _choose_up(self, renderer, progress):
         """AUTO up axis. Level 0 of the sampling with Z assumed comes first: when its boxes
-        vote Z (_axis_from_boxes), nothing more is rendered (most files are Z-up). Otherwise the six-view
-        probe decides, and a level 0 rendered under a wrong axis is forgotten. Returns the
-        number of sampling levels already done."""
+        vote Z (_axis_from_boxes), nothing more is rendered (most files are Z-up). Otherwise the
+        six-view probe decides, and a level 0 rendered under a wrong axis is forgotten. Returns
+        the number of sampling levels already done."""
         done = 0
         self.settings = dataclasses.replace(self.settings, up_axis="Z")
         if self.settings.sampling == "DYNAMIC":
@@ -712,9 +719,7 @@ class Detection:
             if self._axis_from_boxes() == "Z":
                 self.up_found = True
                 return done
-        axis, probe = self._probe_up(renderer)
-        self.renders += probe
-        self.probe_renders += probe
+        axis = self._run_probe(renderer)
         self.up_found = axis is not None
         if axis is None:
             axis = "Z"
@@ -725,6 +730,14 @@ class Detection:
             done = 0
         self.settings = dataclasses.replace(self.settings, up_axis=axis)
         return done
+
+    def _run_probe(self, renderer):
+        """The probe's axis (or None), its images counted."""
+        axis, probe = self._probe_up(renderer)
+        self.renders += probe
+        self.probe_renders += probe
+        self.probed = True
+        return axis
 
     def run(self, renderer):
         # WHEN_NEEDED: the first pass alone until it agrees too little (core.settings)
@@ -743,19 +756,33 @@ class Detection:
             if done == 0:
                 progress[0] = 0
         filtered, info = yield from self._search(renderer, progress, done)
-        if auto and self.settings.up_axis != "Z" and not self._found(filtered):
-            # the probe's axis is confirmed only by a face found under it; with none, the
-            # file's own Z is the better bet (OpenArena's merman: the probe's best box, on
-            # its hands, said X and nothing was found; under Z its face is, at 0.74)
-            probed = self.settings.up_axis
-            self._forget_views()
-            self.settings = dataclasses.replace(self.settings, up_axis="Z")
-            self.up_found = False
-            self.warnings.append(f"no face under the up axis {probed} that the probe suggested; Z was "
-                                 "searched again")
-            self.active_passes = first_passes
-            progress[:] = [0, total]
-            filtered, info = yield from self._search(renderer, progress, 0)
+        if auto and not self._found(filtered):
+            # the axis is confirmed only by a face found under it. With none, the other
+            # evidence gets its turn: the probe, when level 0's vote for Z had spared it (a
+            # lying sergei: two stray boxes voted Z, the probe says Y and his face is found
+            # under it), or else the file's own Z (the merman: the probe said X, under Z his
+            # face is found)
+            searched = self.settings.up_axis
+            found_up = False
+            if not self.probed:
+                axis = self._run_probe(renderer)
+                found_up = axis is not None
+            else:
+                axis = "Z"
+            if axis is not None and axis != searched:
+                first = (self.boxes, self.views, self.scores, self.settings, self.up_found, self.active_passes,
+                         filtered, info)
+                self._forget_views()
+                self.settings = dataclasses.replace(self.settings, up_axis=axis)
+                self.up_found = found_up
+                source = " (the probe's)" if found_up else ""
+                self.warnings.append(f"no face under the up axis {searched}; {axis}{source} was searched too")
+                self.active_passes = first_passes
+                progress[:] = [0, total]
+                filtered, info = yield from self._search(renderer, progress, 0)
+                if not self._found(filtered):  # nothing under either: the first search is the report's
+                    (self.boxes, self.views, self.scores, self.settings, self.up_found, self.active_passes,
+                     filtered, info) = first
         self.result = self._finish(filtered, info)
         yield Progress(progress[1], progress[1], self.result.message)
 
