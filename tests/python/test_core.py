@@ -1,5 +1,6 @@
 """facekeep.core without Blender: settings, the detection loop with a fake renderer and
 an oracle detector, the weight shaping, batch arguments and the report's measures."""
+import dataclasses
 import json
 import math
 import types
@@ -422,7 +423,7 @@ def test_an_up_axis_from_boxes_that_are_not_a_face_is_not_reported_as_found(fk):
     assert det.up_found and r.metrics.up_axis == "Y"
     assert r.status == "no_face" and not r.metrics.up_axis_detected
     assert any("up axis Y" in w and "not confirmed" in w for w in r.metrics.warnings), r.metrics.warnings
-    assert any("up axis Y; Z was searched too" in w for w in r.metrics.warnings), r.metrics.warnings
+    assert any("up axis Y; Z was searched too and found none" in w for w in r.metrics.warnings), r.metrics.warnings
     assert "not confirmed" in r.message
 
 
@@ -503,9 +504,51 @@ def test_a_level_0_vote_for_z_that_finds_nothing_lets_the_probe_decide(fk):
     upright, lying = out["upright"].result, out["lying"].result
     assert upright.status == lying.status == "ok"
     assert (lying.metrics.up_axis, lying.metrics.up_axis_detected) == ("Y", True)
-    assert any("up axis Z; Y (the probe's) was searched too" in w for w in lying.metrics.warnings), \
+    assert any("no face under the up axis Z; under Y (the probe's) one at" in w for w in lying.metrics.warnings), \
         lying.metrics.warnings
     assert np.abs(upright.weights - lying.weights).max() < 0.05
+
+
+@pytest.mark.parametrize("second, kept", [(0.9, "Y"), (0.3, "Z"), (None, "Z")])
+def test_a_face_that_agrees_little_lets_the_other_axis_try_and_the_better_one_stays(fk, second, kept):
+    """Under Z a face at 0.38 (below 2 x min_confidence: a lying UFO:AI head's false face):
+    the probe runs and Y is searched; the search with the better face is the report's, the
+    other's images count as the axis question's (the searches stubbed, the decision real)."""
+    pos, tris, _, _ = character()
+    det = Detection(Settings(passes=("shading",), refine=False), pos, tris, detector=UprightOracle())
+    strength = {"Z": (True, 0.38), "Y": (second is not None, second or 0.0)}
+
+    def choose(renderer, progress):
+        det.settings = dataclasses.replace(det.settings, up_axis="Z")
+        det.up_found = True
+        return 1
+        yield
+
+    def search(renderer, progress, done):
+        det.renders += 10
+        det.boxes = [{"axis": det.settings.up_axis}]
+        return np.full(len(pos), 1.0 if det.settings.up_axis == "Z" else 2.0, np.float32), None
+        yield
+
+    def probe(renderer):
+        det.renders += 6
+        det.probe_renders += 6
+        det.probed = True
+        return "Y"
+
+    det._choose_up, det._search, det._run_probe = choose, search, probe
+    det._strength = lambda filtered: strength["Z" if filtered[0] == 1.0 else "Y"]
+    kept_boxes = {}
+    def finish(filtered, info):
+        kept_boxes.update(axis=det.settings.up_axis, boxes=det.boxes, probe=det.probe_renders,
+                          warnings=list(det.warnings))
+        return types.SimpleNamespace(message="")
+
+    det._finish = finish
+    list(det.run(FakeRenderer(det.frame_points)))
+    assert kept_boxes["axis"] == kept and kept_boxes["boxes"] == [{"axis": kept}]
+    assert kept_boxes["probe"] == 6 + 10  # the probe and the search not kept
+    assert any("a face that agrees little (0.38) under the up axis Z" in w for w in kept_boxes["warnings"])
 
 
 def test_a_face_seen_from_few_of_the_directions_that_face_it_is_doubted(fk):

@@ -756,12 +756,15 @@ class Detection:
             if done == 0:
                 progress[0] = 0
         filtered, info = yield from self._search(renderer, progress, done)
-        if auto and not self._found(filtered):
-            # the axis is confirmed only by a face found under it. With none, the other
+        found, confidence = self._strength(filtered)
+        if auto and (not found or confidence < HEAD_CLOSEUP_FACTOR * self.settings.min_confidence):
+            # the axis is confirmed only by a face found under it. With none, or one that
+            # agrees little (the measure that asks for head views and more passes), the other
             # evidence gets its turn: the probe, when level 0's vote for Z had spared it (a
             # lying sergei: two stray boxes voted Z, the probe says Y and his face is found
-            # under it), or else the file's own Z (the merman: the probe said X, under Z his
-            # face is found)
+            # under it; lying UFO:AI heads: a false face at 0.34-0.48 under Z, theirs at
+            # 0.9-1.0 under Y), or else the file's own Z (the merman: the probe said X, under Z
+            # his face is found). The search with the better face is the report's.
             searched = self.settings.up_axis
             found_up = False
             if not self.probed:
@@ -771,26 +774,36 @@ class Detection:
                 axis = "Z"
             if axis is not None and axis != searched:
                 first = (self.boxes, self.views, self.scores, self.settings, self.up_found, self.active_passes,
-                         filtered, info)
+                         filtered, info, list(self.warnings), self.probe_renders)
+                before = self.renders
                 self._forget_views()
+                self.probe_renders = first[-1]
                 self.settings = dataclasses.replace(self.settings, up_axis=axis)
                 self.up_found = found_up
-                source = " (the probe's)" if found_up else ""
-                self.warnings.append(f"no face under the up axis {searched}; {axis}{source} was searched too")
                 self.active_passes = first_passes
                 progress[:] = [0, total]
                 filtered, info = yield from self._search(renderer, progress, 0)
-                if not self._found(filtered):  # nothing under either: the first search is the report's
+                found2, confidence2 = self._strength(filtered)
+                source = " (the probe's)" if found_up else ""
+                what = "no face" if not found else f"a face that agrees little ({confidence:.2f})"
+                if found2 and (not found or confidence2 > confidence):
+                    self.probe_renders = before  # the first search went into finding the axis
+                    self.warnings.append(f"{what} under the up axis {searched}; under {axis}{source} "
+                                         f"one at {confidence2:.2f}")
+                else:  # the first search is the report's; the second went into the axis question
                     (self.boxes, self.views, self.scores, self.settings, self.up_found, self.active_passes,
-                     filtered, info) = first
+                     filtered, info, self.warnings, probe_renders) = first
+                    self.probe_renders = probe_renders + self.renders - before
+                    self.warnings.append(f"{what} under the up axis {searched}; {axis}{source} was searched "
+                                         f"too and found {'less' if found2 else 'none'}")
         self.result = self._finish(filtered, info)
         yield Progress(progress[1], progress[1], self.result.message)
 
-    def _found(self, filtered):
-        """Whether these region weights would be reported as a face."""
+    def _strength(self, filtered):
+        """(whether these region weights would be reported as a face, their confidence)."""
         region = filtered > 0
         confidence, _, agree_dirs, _, _ = self._agreement(region)
-        return self._no_face(region, confidence, agree_dirs) is None
+        return self._no_face(region, confidence, agree_dirs) is None, float(confidence)
 
     def _no_face(self, region, confidence, agree_dirs):
         """Why the region is not a face (the message), or None when it is."""
