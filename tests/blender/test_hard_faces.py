@@ -89,6 +89,13 @@ def test_a_face_painted_on_a_cube_head():
 
 
 def test_a_painted_face_whose_alpha_holds_a_mask():
+    for in_group in (False, True):
+        painted_face_with_a_mask(in_group)
+
+
+def painted_face_with_a_mask(in_group):
+    """in_group: the image node sits in a node group of the material (as some importers and
+    shared shader setups have it)."""
     obj = painted_figure()
     tex = obj.data.materials[0].node_tree.nodes.active
     w, h = tex.image.size
@@ -100,9 +107,24 @@ def test_a_painted_face_whose_alpha_holds_a_mask():
     img.pixels.foreach_set(px.ravel())
     img.pack()
     tex.image = img
+    if in_group:
+        mat = obj.data.materials[0]
+        group = bpy.data.node_groups.new("Albedo", "ShaderNodeTree")
+        out = group.nodes.new("NodeGroupOutput")
+        if hasattr(group, "interface"):  # Blender 4.0+
+            group.interface.new_socket("Color", in_out="OUTPUT", socket_type="NodeSocketColor")
+        else:
+            group.outputs.new("NodeSocketColor", "Color")
+        inner = group.nodes.new("ShaderNodeTexImage")
+        inner.image = img
+        group.links.new(inner.outputs["Color"], out.inputs[0])
+        node = mat.node_tree.nodes.new("ShaderNodeGroup")
+        node.node_tree = group
+        mat.node_tree.nodes.remove(tex)
+        mat.node_tree.links.new(node.outputs[0], mat.node_tree.nodes["Principled BSDF"].inputs["Base Color"])
     mode = img.alpha_mode
     result = DetectJob(bpy.context, Settings(), objects=[obj]).run(report=lambda m: None)
-    fkt.check(result.status == "ok", f"painted face, mask in alpha: {result.message}")
+    fkt.check(result.status == "ok", f"painted face, mask in alpha{' (in a group)' * in_group}: {result.message}")
     pos = np.array([v.co for v in obj.data.vertices])
     front = (pos[:, 1] < -HEAD / 2 + 1e-6) & (pos[:, 2] > TOP - HEAD - 1e-6)
     fkt.check(result.weights[front].min() >= 0.5, f"mask in alpha: the painted face is important "

@@ -130,15 +130,23 @@ def unused_alpha_images(objects):
     opaque: OpenArena's merman keeps a mask in its skin's alpha (mean 0.18), so its head and
     torso vanished from the textured pass; a texture with gloss in its alpha (Unity's
     smoothness-in-albedo) would punch holes into a face the same way."""
-    used, unused = set(), set()
+    used, unused, seen = set(), set(), set()
+
+    def visit(tree):  # a material's nodes and the node groups inside them
+        if tree is None or tree.as_pointer() in seen:
+            return
+        seen.add(tree.as_pointer())
+        for node in tree.nodes:
+            if node.type == 'TEX_IMAGE' and node.image is not None:
+                (used if node.outputs["Alpha"].is_linked else unused).add(node.image)
+            elif node.type == 'GROUP':
+                visit(node.node_tree)
+
     for o in objects:
         for slot in getattr(o, "material_slots", ()):
             m = slot.material
-            if m is None or not m.use_nodes or m.node_tree is None:
-                continue
-            for node in m.node_tree.nodes:
-                if node.type == 'TEX_IMAGE' and node.image is not None:
-                    (used if node.outputs["Alpha"].is_linked else unused).add(node.image)
+            if m is not None and m.use_nodes:
+                visit(m.node_tree)
     # (an image without an alpha plane, 8/24/48/96 bits per pixel, has nothing to cut; 16: grey + alpha)
     return [img for img in unused - used if img.alpha_mode != "NONE" and img.depth in (16, 32, 64, 128)]
 
