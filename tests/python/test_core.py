@@ -379,21 +379,30 @@ def test_landmarks_reject_the_back_of_the_head_and_find_the_face(fk):
     assert np.asarray(r.metrics.face_direction) @ np.array([0, -1.0, 0]) > 0.9
 
 
+LIE = np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], float)  # -90 degrees about X: +Z -> +Y
+
+
+def oracle_run(rotation=np.eye(3), oracle=None, patch=None):
+    """The test character turned by rotation, detected with an oracle (LandmarkOracle unless
+    given; it sees the turned face), shading pass only, no close-ups; patch(det) before the
+    run. Returns the Detection."""
+    pos, tris, _, _ = character()
+    pos = (pos.astype(np.float64) @ rotation.T).astype(np.float32)
+    oracle = oracle or LandmarkOracle(rotation)
+    det = Detection(Settings(passes=("shading",), refine=False), pos, tris, detector=oracle)
+    if patch:
+        patch(det)
+    renderer = FakeRenderer(det.frame_points)
+    oracle.renderer = renderer
+    list(det.run(renderer))
+    return det
+
+
 def test_auto_up_axis_probes_only_when_level_0_does_not_say_z(fk):
     """Upright: level 0 (Z assumed) sees the face upright, so no probe image is rendered.
     Lying on its back (-90 degrees about X, face to the sky): level 0 sees no face, the probe
     finds +Y, the level-0 views are forgotten and the run is the upright one's, turned."""
-    lie = np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], float)  # -90 degrees about X: +Z -> +Y
-    out = {}
-    for name, rotation in (("upright", np.eye(3)), ("lying", lie)):
-        pos, tris, is_head, is_face = character()
-        pos = (pos.astype(np.float64) @ rotation.T).astype(np.float32)
-        oracle = LandmarkOracle(rotation)
-        det = Detection(Settings(passes=("shading",), refine=False), pos, tris, detector=oracle)
-        renderer = FakeRenderer(det.frame_points)
-        oracle.renderer = renderer
-        list(det.run(renderer))
-        out[name] = det
+    out = {"upright": oracle_run(), "lying": oracle_run(LIE)}
     up, lying = out["upright"].result.metrics, out["lying"].result.metrics
     assert (up.up_axis, up.up_axis_detected, up.probe_renders) == ("Z", True, 0)
     assert (lying.up_axis, lying.up_axis_detected) == ("Y", True)
@@ -409,14 +418,7 @@ def test_an_up_axis_from_boxes_that_are_not_a_face_is_not_reported_as_found(fk):
     """A character lying on its back whose 'face' only one direction sees (the probe's, head-on):
     the probe's landmarks choose +Y, but one direction never makes a face, so nothing confirms
     the axis: the report says it was not found, and why."""
-    lie = np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], float)
-    pos, tris, is_head, is_face = character()
-    pos = (pos.astype(np.float64) @ lie.T).astype(np.float32)
-    oracle = LandmarkOracle(lie, field=0.999)
-    det = Detection(Settings(passes=("shading",), refine=False), pos, tris, detector=oracle)
-    renderer = FakeRenderer(det.frame_points)
-    oracle.renderer = renderer
-    list(det.run(renderer))
+    det = oracle_run(LIE, LandmarkOracle(LIE, field=0.999))
     r = det.result
     # the probe's Y found no face, so Z was searched too, found none either, and the report is
     # the first search's (the probe's Y, not confirmed)
@@ -443,19 +445,12 @@ def test_a_probed_axis_under_which_nothing_is_found_gives_way_to_z(fk):
     """Level 0 does not vote Z and the probe says X (OpenArena's merman: its best probe box lay
     on its hands); nothing is found under X, so Z is searched again, and the face found there
     is the run's, as an upright run's."""
-    out = {}
-    for name in ("upright", "probed X"):
-        pos, tris, _, _ = character()
-        oracle = UprightOracle()
-        det = Detection(Settings(passes=("shading",), refine=False), pos, tris, detector=oracle)
-        if name == "probed X":
-            det._axis_from_boxes = lambda: None
-            det._probe_up = lambda renderer: ("X", 6)
-        renderer = FakeRenderer(det.frame_points)
-        oracle.renderer = renderer
-        list(det.run(renderer))
-        out[name] = det
-    upright, probed = out["upright"].result, out["probed X"].result
+    def probe_says_x(det):
+        det._axis_from_boxes = lambda: None
+        det._probe_up = lambda renderer: ("X", 6)
+
+    upright = oracle_run(oracle=UprightOracle()).result
+    probed = oracle_run(oracle=UprightOracle(), patch=probe_says_x).result
     assert upright.status == probed.status == "ok"
     assert probed.metrics.up_axis == "Z" and not probed.metrics.up_axis_detected
     assert any("up axis X" in w for w in probed.metrics.warnings), probed.metrics.warnings
@@ -488,20 +483,11 @@ def test_a_level_0_vote_for_z_that_finds_nothing_lets_the_probe_decide(fk):
     """Lying on its back, but level 0's stray boxes vote Z (OpenArena's sergei): nothing is
     found under Z, so the probe runs after all, says Y, and the face is found under Y as in
     the upright run."""
-    lie = np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], float)
-    out = {}
-    for name, rotation in (("upright", np.eye(3)), ("lying", lie)):
-        pos, tris, _, _ = character()
-        pos = (pos.astype(np.float64) @ rotation.T).astype(np.float32)
-        oracle = UprightOracle(rotation)
-        det = Detection(Settings(passes=("shading",), refine=False), pos, tris, detector=oracle)
-        if name == "lying":
-            det._axis_from_boxes = lambda: "Z"
-        renderer = FakeRenderer(det.frame_points)
-        oracle.renderer = renderer
-        list(det.run(renderer))
-        out[name] = det
-    upright, lying = out["upright"].result, out["lying"].result
+    def stray_boxes_vote_z(det):
+        det._axis_from_boxes = lambda: "Z"
+
+    upright = oracle_run(oracle=UprightOracle()).result
+    lying = oracle_run(LIE, UprightOracle(LIE), patch=stray_boxes_vote_z).result
     assert upright.status == lying.status == "ok"
     assert (lying.metrics.up_axis, lying.metrics.up_axis_detected) == ("Y", True)
     assert any("no face under the up axis Z; under Y (the probe's) one at" in w for w in lying.metrics.warnings), \
