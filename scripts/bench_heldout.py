@@ -12,7 +12,7 @@ blend_samples/cache/heldout/:
 - openarena: the 14 player characters of OpenArena (openarena-data's pak0.pk3 and
   openarena-081-players' pak2-players.pk3, GPL-2+, fetched by `blend_samples/fetch.sh
   heldout`): whole low-poly bodies whose faces are mostly paint on a few triangles, humans
-  and non-humans (a penguin, a gargoyle, a skeleton robot, a merman), each assembled from its
+  and creatures (a gargoyle, a lizard, a merman, two robots), each assembled from its
   three MD3 parts (legs in their idle frame, torso standing, head on the torso's tag) with its
   default skin, whose shader names are looked up in the game's shader scripts (texture, and
   alpha-tested or alpha-blended first stages as cut-out materials; every other alpha unused,
