@@ -1,7 +1,7 @@
 """Detection on characters no constant was chosen on (a benchmark, not a test):
 
     blender -b --factory-startup --python scripts/bench_heldout.py -- [--family ufoai|openarena|all]
-        [--out DIR] [--limit N] [--set name=value ...]
+        [--out DIR] [--limit N] [--set name=value ...] [--variants yaw90,lying,cm]
 
 Two held-out families, built as the samples are (+Z up, face toward -Y) into
 blend_samples/cache/heldout/:
@@ -22,11 +22,15 @@ There is no hand-set face box for them: per character the status, confidence, up
 renders and seconds, and a contact sheet per family (DIR/<family>.png: the textured front
 view and the weights as a heat map, blue 0 to red 1, for OpenArena's bodies also of their top
 fifth) to judge by eye whether the weights lie on the face. DIR/heldout.json holds the rows.
+--variants also detects each character turned 90 degrees about Z, lying on its back (-90 about
+X) and in centimetres, and counts the copies that come out as the upright run (same status;
+for a face, weights correlating above 0.95 with the upright run's).
 """
 import argparse
 import dataclasses
 import importlib.util
 import json
+import math
 import os
 import re
 import sys
@@ -36,6 +40,7 @@ import zipfile
 
 import bpy
 import numpy as np
+from mathutils import Matrix
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, os.path.join(ROOT, "addon"))
@@ -340,6 +345,7 @@ def measure(name, path, settings, body=False):
     objects = [o for o in bpy.context.view_layer.objects if o.type == 'MESH']
     t0 = time.perf_counter()
     result = DetectJob(bpy.context, settings, objects=objects).run(report=lambda m: None)
+    weights = result.weights
     row = {"head": name, "status": result.status, "confidence": result.metrics.confidence,
            "up_axis": result.metrics.up_axis, "up_axis_detected": result.metrics.up_axis_detected,
            "renders": result.metrics.renders, "seconds": round(time.perf_counter() - t0, 2),
@@ -368,7 +374,34 @@ def measure(name, path, settings, body=False):
                          fit(renderer.render(evaluate.FRONT, "weights").image)]
     for o, a in layers:
         o.data.color_attributes.remove(a)
-    return row, np.hstack(pictures)
+    return row, np.hstack(pictures), weights
+
+
+# the issue's copies of a character: turned about the up axis, lying on its back (a Y-up file
+# read as Z-up), in centimetres
+VARIANTS = {"yaw90": lambda: Matrix.Rotation(math.radians(90), 4, 'Z'),
+            "lying": lambda: Matrix.Rotation(math.radians(-90), 4, 'X'),
+            "cm": lambda: Matrix.Scale(100.0, 4)}
+
+
+def variants(path, settings, upright, names):
+    """The character's copies (VARIANTS) detected: per copy its status, confidence, up axis,
+    renders and how its weights correlate with the upright run's (upright: its weights)."""
+    out = {}
+    for label in names:
+        bpy.ops.wm.open_mainfile(filepath=path, load_ui=False)
+        objects = [o for o in bpy.context.view_layer.objects if o.type == 'MESH']
+        turn = VARIANTS[label]()
+        for o in objects:
+            o.matrix_world = turn @ o.matrix_world
+        bpy.context.view_layer.update()
+        result = DetectJob(bpy.context, settings, objects=objects).run(report=lambda m: None)
+        w = result.weights
+        corr = float(np.corrcoef(upright, w)[0, 1]) if upright.std() > 0 and w.std() > 0 else None
+        out[label] = {"status": result.status, "confidence": result.metrics.confidence,
+                      "up_axis": result.metrics.up_axis, "renders": result.metrics.renders,
+                      "weights_correlation": None if corr is None else round(corr, 4)}
+    return out
 
 
 def jobs(samples, family, cache):
@@ -408,7 +441,12 @@ def main(argv):
     p.add_argument("--out", default=os.path.join(ROOT, "build", "heldout"))
     p.add_argument("--limit", type=int, default=None, help="at most this many characters per family")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    p.add_argument("--variants", type=lambda t: [v for v in t.split(",") if v], default=[],
+                   help="also detect copies: comma list of " + ",".join(VARIANTS))
     args = p.parse_args(argv)
+    bad = [v for v in args.variants if v not in VARIANTS]
+    if bad:
+        p.error(f"--variants: unknown {', '.join(bad)} (known: {', '.join(VARIANTS)})")
     settings = from_pairs(args.set)
     samples = builders()
     cache = os.path.join(ROOT, "blend_samples", "cache", "heldout")
@@ -427,15 +465,21 @@ def main(argv):
         if path is None:
             print(f"HELDOUT {name}: not in the package, skipped", flush=True)
             continue
-        row, tile = measure(name, path, settings, body=family == "openarena")
+        row, tile, weights = measure(name, path, settings, body=family == "openarena")
         row["family"] = family
-        if family == "openarena":
-            row["human_face"] = OPENARENA[name.split("_", 1)[1]]
         rows.append(row)
         tiles.setdefault(family, []).append(tile)
         print(f"HELDOUT {name:32s} {row['status']:7s} conf {row['confidence']:.2f} up {row['up_axis']:>2s}"
               f"{'' if row['up_axis_detected'] else '?'} renders {row['renders']:3d} {row['seconds']:5.2f} s "
               f"(detect {row['detect_seconds']:.2f}) face {row['face_vertices']}/{row['vertices']}", flush=True)
+        if args.variants:
+            row["variants"] = variants(path, settings, weights, args.variants)
+            for label, v in row["variants"].items():
+                corr = "-" if v["weights_correlation"] is None else f"{v['weights_correlation']:.3f}"
+                print(f"HELDOUT {name:32s} {label:7s} {v['status']:7s} conf {v['confidence']:.2f} "
+                      f"up {v['up_axis']:>2s} renders {v['renders']:3d} weights correlation {corr}", flush=True)
+        if family == "openarena":
+            row["human_face"] = OPENARENA[name.split("_", 1)[1]]
     for family, family_tiles in tiles.items():
         sheet(family_tiles, os.path.join(args.out, family + ".png"))
     summary = {"settings": settings.to_dict(), "families": {}, "rows": rows}
@@ -445,6 +489,11 @@ def main(argv):
         summary["families"][family] = {
             "characters": len(mine), "median_seconds": seconds[len(seconds) // 2],
             "counts": {s: sum(r["status"] == s for r in mine) for s in ("ok", "no_face", "error")}}
+        if args.variants:  # how many copies came out as their upright run (status, weights)
+            summary["families"][family]["variants_as_upright"] = {
+                label: sum(r["variants"][label]["status"] == r["status"] and (
+                    r["status"] != "ok" or (r["variants"][label]["weights_correlation"] or 0) > 0.95) for r in mine)
+                for label in args.variants}
         print(f"HELDOUT {family}: {summary['families'][family]['counts']} of {len(mine)}; median "
               f"{summary['families'][family]['median_seconds']} s in-process; sheet "
               f"{os.path.join(args.out, family + '.png')}", flush=True)
