@@ -537,6 +537,28 @@ def test_a_face_that_agrees_little_lets_the_other_axis_try_and_the_better_one_st
     assert any("a face that agrees little (0.38) under the up axis Z" in w for w in kept_boxes["warnings"])
 
 
+def test_a_face_that_looks_along_the_up_axis_is_doubted(fk):
+    """A face looks across its body's up axis: one whose landmarks say it looks at the sky (a
+    lying head found under Z) is a reason to try the other axis; one looking sideways is not,
+    nor a face without landmarks."""
+    pos, tris, _, _ = character()
+    det = Detection(Settings(passes=("shading",), refine=False, up_axis="Z"), pos, tris, detector=LandmarkOracle())
+
+    def face(eyes_mouth, seen_from):
+        det.views = [{"direction": list(seen_from)}]
+        boxes = [{"view": 0, "marks": {k: np.array(p, float) for k, p in zip((0, 1, 3), eyes_mouth)}}]
+        det._agreement = lambda region: (1.0, boxes, 3, 1.0, None)
+        return det._looks_along_up(np.ones(len(pos), np.float32))
+
+    # eyes and mouth on a plane z = 1 seen from above: the face looks up
+    assert face(([-1, 1, 1], [1, 1, 1], [0, -1, 1]), (0, 0, 1))
+    # the same face on the plane y = -1, seen from the front: it looks along -Y
+    assert not face(([-1, -1, 1], [1, -1, 1], [0, -1, -1]), (0, -1, 0))
+    det.views = [{"direction": [0, 0, 1]}]
+    det._agreement = lambda region: (1.0, [{"view": 0, "marks": {}}], 3, 1.0, None)
+    assert not det._looks_along_up(np.ones(len(pos), np.float32))
+
+
 def test_a_face_seen_from_few_of_the_directions_that_face_it_is_doubted(fk):
     """Confidence counts the sampling directions within 60 degrees of the face direction that
     found it: a 'face' found only almost head-on (as the goggled Mr. Fixit's) scores lower."""

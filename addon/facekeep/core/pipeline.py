@@ -757,14 +757,17 @@ class Detection:
                 progress[0] = 0
         filtered, info = yield from self._search(renderer, progress, done)
         found, confidence = self._strength(filtered)
-        if auto and (not found or confidence < HEAD_CLOSEUP_FACTOR * self.settings.min_confidence):
+        if auto and (not found or confidence < HEAD_CLOSEUP_FACTOR * self.settings.min_confidence
+                     or self._looks_along_up(filtered)):
             # the axis is confirmed only by a face found under it. With none, or one that
             # agrees little (the measure that asks for head views and more passes), the other
             # evidence gets its turn: the probe, when level 0's vote for Z had spared it (a
             # lying sergei: two stray boxes voted Z, the probe says Y and his face is found
             # under it; lying UFO:AI heads: a false face at 0.34-0.48 under Z, theirs at
             # 0.9-1.0 under Y), or else the file's own Z (the merman: the probe said X, under Z
-            # his face is found). The search with the better face is the report's.
+            # his face is found). Also when the face found looks along the up axis (a face looks
+            # across its body's up: lying UFO:AI heads found under Z at 0.53-0.71, looking at the
+            # sky). The search with the better face is the report's.
             searched = self.settings.up_axis
             found_up = False
             if not self.probed:
@@ -798,6 +801,13 @@ class Detection:
                                          f"too and found {'less' if found2 else 'none'}")
         self.result = self._finish(filtered, info)
         yield Progress(progress[1], progress[1], self.result.message)
+
+    def _looks_along_up(self, filtered):
+        """Whether the face these region weights hold looks nearer along the up axis (up or
+        down) than along any horizontal axis, by its landmarks (False without them: an empty
+        face_direction)."""
+        direction = self._landmarks_3d(self._agreement(filtered > 0)[1]).get("face_direction")
+        return bool(direction) and nearest_axis(direction).lstrip("-") == self.settings.up_axis.lstrip("-")
 
     def _strength(self, filtered):
         """(whether these region weights would be reported as a face, their confidence)."""
