@@ -757,8 +757,15 @@ class Detection:
                 progress[0] = 0
         filtered, info = yield from self._search(renderer, progress, done)
         found, confidence = self._strength(filtered)
-        if auto and (not found or confidence < HEAD_CLOSEUP_FACTOR * self.settings.min_confidence
-                     or self._looks_along_up(filtered)):
+        doubt = None
+        if auto:
+            if not found:
+                doubt = "no face"
+            elif confidence < HEAD_CLOSEUP_FACTOR * self.settings.min_confidence:
+                doubt = f"a face that agrees little ({confidence:.2f})"
+            elif self._looks_along_up(filtered):
+                doubt = f"a face ({confidence:.2f}) looking along the up axis"
+        if doubt:
             # the axis is confirmed only by a face found under it. With none, or one that
             # agrees little (the measure that asks for head views and more passes), the other
             # evidence gets its turn: the probe, when level 0's vote for Z had spared it (a
@@ -788,16 +795,15 @@ class Detection:
                 filtered, info = yield from self._search(renderer, progress, 0)
                 found2, confidence2 = self._strength(filtered)
                 source = " (the probe's)" if found_up else ""
-                what = "no face" if not found else f"a face that agrees little ({confidence:.2f})"
                 if found2 and (not found or confidence2 > confidence):
                     self.probe_renders = before  # the first search went into finding the axis
-                    self.warnings.append(f"{what} under the up axis {searched}; under {axis}{source} "
+                    self.warnings.append(f"{doubt} under the up axis {searched}; under {axis}{source} "
                                          f"one at {confidence2:.2f}")
                 else:  # the first search is the report's; the second went into the axis question
                     (self.boxes, self.views, self.scores, self.settings, self.up_found, self.active_passes,
                      filtered, info, self.warnings, probe_renders) = first
                     self.probe_renders = probe_renders + self.renders - before
-                    self.warnings.append(f"{what} under the up axis {searched}; {axis}{source} was searched "
+                    self.warnings.append(f"{doubt} under the up axis {searched}; {axis}{source} was searched "
                                          f"too and found {'less' if found2 else 'none'}")
         self.result = self._finish(filtered, info)
         yield Progress(progress[1], progress[1], self.result.message)
