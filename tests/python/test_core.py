@@ -502,7 +502,7 @@ def test_a_face_that_agrees_little_lets_the_other_axis_try_and_the_better_one_st
     other's images count as the axis question's (the searches stubbed, the decision real)."""
     pos, tris, _, _ = character()
     det = Detection(Settings(passes=("shading",), refine=False), pos, tris, detector=UprightOracle())
-    strength = {"Z": (True, 0.38), "Y": (second is not None, second or 0.0)}
+    strength = {"Z": (True, 0.38, []), "Y": (second is not None, second or 0.0, [])}
 
     def choose(renderer, progress):
         det.settings = dataclasses.replace(det.settings, up_axis="Z")
@@ -547,16 +547,14 @@ def test_a_face_that_looks_along_the_up_axis_is_doubted(fk):
     def face(eyes_mouth, seen_from):
         det.views = [{"direction": list(seen_from)}]
         boxes = [{"view": 0, "marks": {k: np.array(p, float) for k, p in zip((0, 1, 3), eyes_mouth)}}]
-        det._agreement = lambda region: (1.0, boxes, 3, 1.0, None)
-        return det._looks_along_up(np.ones(len(pos), np.float32))
+        return det._looks_along_up(boxes)
 
     # eyes and mouth on a plane z = 1 seen from above: the face looks up
     assert face(([-1, 1, 1], [1, 1, 1], [0, -1, 1]), (0, 0, 1))
     # the same face on the plane y = -1, seen from the front: it looks along -Y
     assert not face(([-1, -1, 1], [1, -1, 1], [0, -1, -1]), (0, -1, 0))
     det.views = [{"direction": [0, 0, 1]}]
-    det._agreement = lambda region: (1.0, [{"view": 0, "marks": {}}], 3, 1.0, None)
-    assert not det._looks_along_up(np.ones(len(pos), np.float32))
+    assert not det._looks_along_up([{"view": 0, "marks": {}}])
 
 
 def test_a_face_seen_from_few_of_the_directions_that_face_it_is_doubted(fk):

@@ -756,14 +756,14 @@ class Detection:
             if done == 0:
                 progress[0] = 0
         filtered, info = yield from self._search(renderer, progress, done)
-        found, confidence = self._strength(filtered)
+        found, confidence, on_region = self._strength(filtered)
         doubt = None
         if auto:
             if not found:
                 doubt = "no face"
             elif confidence < HEAD_CLOSEUP_FACTOR * self.settings.min_confidence:
                 doubt = f"a face that agrees little ({confidence:.2f})"
-            elif self._looks_along_up(filtered):
+            elif self._looks_along_up(on_region):
                 doubt = f"a face ({confidence:.2f}) looking along the up axis"
         if doubt:
             # the axis is confirmed only by a face found under it. With none, or one that
@@ -793,7 +793,7 @@ class Detection:
                 self.active_passes = first_passes
                 progress[:] = [0, total]
                 filtered, info = yield from self._search(renderer, progress, 0)
-                found2, confidence2 = self._strength(filtered)
+                found2, confidence2, _ = self._strength(filtered)
                 source = " (the probe's)" if found_up else ""
                 if found2 and (not found or confidence2 > confidence):
                     self.probe_renders = before  # the first search went into finding the axis
@@ -808,18 +808,19 @@ class Detection:
         self.result = self._finish(filtered, info)
         yield Progress(progress[1], progress[1], self.result.message)
 
-    def _looks_along_up(self, filtered):
-        """Whether the face these region weights hold looks nearer along the up axis (up or
-        down) than along any horizontal axis, by its landmarks (False without them: an empty
-        face_direction)."""
-        direction = self._landmarks_3d(self._agreement(filtered > 0)[1]).get("face_direction")
+    def _looks_along_up(self, on_region):
+        """Whether the face of these boxes (on the region, from _strength) looks nearer along
+        the up axis (up or down) than along any horizontal axis, by its landmarks (False
+        without them: an empty face_direction)."""
+        direction = self._landmarks_3d(on_region).get("face_direction")
         return bool(direction) and nearest_axis(direction).lstrip("-") == self.settings.up_axis.lstrip("-")
 
     def _strength(self, filtered):
-        """(whether these region weights would be reported as a face, their confidence)."""
+        """(whether these region weights would be reported as a face, their confidence, the
+        boxes on the region)."""
         region = filtered > 0
-        confidence, _, agree_dirs, _, _ = self._agreement(region)
-        return self._no_face(region, confidence, agree_dirs) is None, float(confidence)
+        confidence, on_region, agree_dirs, _, _ = self._agreement(region)
+        return self._no_face(region, confidence, agree_dirs) is None, float(confidence), on_region
 
     def _no_face(self, region, confidence, agree_dirs):
         """Why the region is not a face (the message), or None when it is."""
