@@ -11,9 +11,13 @@ writes DIR/report.json and DIR/report.html. Run with -- --help for every option.
 Blender ignores exceptions of --python scripts (it exits 0 after printing them),
 so every failure is caught here and turned into a one-line message and status 1.
 """
-import os
-import sys
-import traceback
+import time
+
+SCRIPT_STARTED = time.perf_counter()  # Blender's start-up ends here, before FaceKeep's imports
+
+import os  # noqa: E402
+import sys  # noqa: E402
+import traceback  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
@@ -30,7 +34,7 @@ USAGE = ("usage: blender --background --factory-startup --disable-autoexec --pyt
 def main(argv):
     from facekeep.core import batch
     from facekeep.core.errors import FaceKeepError
-    batch.note_startup()
+    batch.note_startup(SCRIPT_STARTED)
     try:
         args = batch.parse(argv)
     except batch.UsageError as exc:

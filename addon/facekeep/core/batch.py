@@ -49,9 +49,14 @@ def process_age():
         return None
 
 
-def note_startup():
-    """Called first by addon/cli.py: how long Blender took to reach our script."""
-    _startup["seconds"] = process_age()
+def note_startup(script_started=None):
+    """Called first by addon/cli.py: how long Blender took to reach our script.
+    script_started: time.perf_counter() at the script's first line (the imports since then
+    are FaceKeep's time, not Blender's start-up)."""
+    age = process_age()
+    if age is not None and script_started is not None:
+        age = max(0.0, age - (time.perf_counter() - script_started))
+    _startup["seconds"] = age
 
 
 def take_startup():
