@@ -179,4 +179,27 @@ def test_linked_data():
     fkt.check(result == {'CANCELLED'} and "linked" in msg, f"linked data: a clear message ({msg})")
 
 
+
+def test_a_batch_input_gives_the_collector_back():
+    """The batch runs an input without the cyclic garbage collector; it is on again after the
+    input, also after one that failed, and off only while it runs."""
+    import gc
+    from facekeep.blender import batch
+    gc.enable()
+    states = []
+    try:
+        with batch._no_cyclic_gc():
+            states.append(gc.isenabled())
+            raise ValueError("a failing input")
+    except ValueError:
+        pass
+    fkt.check(states == [False] and gc.isenabled(), f"collector off during the input, on after it ({states}, "
+              f"{gc.isenabled()})")
+    gc.disable()  # a caller that had it off keeps it off
+    with batch._no_cyclic_gc():
+        pass
+    fkt.check(not gc.isenabled(), "collector left off when it was off")
+    gc.enable()
+
+
 fkt.run_tests(globals())

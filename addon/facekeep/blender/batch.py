@@ -6,7 +6,9 @@ temporary name and renamed when complete (core.files.OutputDir); an input that
 fails gets an error report and none of its outputs are left behind. The inputs
 are only ever read: a target that is an input is refused.
 """
+import contextlib
 import ctypes
+import gc
 import json
 import os
 import signal
@@ -180,6 +182,21 @@ def run_worker(job_path):
     return run_items(job)
 
 
+@contextlib.contextmanager
+def _no_cyclic_gc():
+    """One input without Python's cyclic garbage collector (it resumes after the input, and
+    any cycle left is collected then): a detection run's objects are arrays, dicts and
+    Blender's wrappers, freed by reference counting, and the collector's 42 passes over the
+    ~57,000 objects Blender and FaceKeep hold took 0.015 s of MakeHuman's run."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
 def run_items(job):
     """Process job["items"], writing a report for each (also in the coordinator's own process)."""
     settings = Settings.from_dict(job["settings"]).validate()
@@ -191,7 +208,8 @@ def run_items(job):
         if crash_on and os.path.basename(path) == crash_on:
             os.kill(os.getpid(), signal.SIGKILL)
         try:
-            report = process(path, name, job, settings, out)
+            with _no_cyclic_gc():
+                report = process(path, name, job, settings, out)
         except FaceKeepError as exc:
             report = {"input": path, "name": name, "status": "error", "message": str(exc)}
         except Exception as exc:  # anything else: report it with its cause, go on with the next file
