@@ -179,7 +179,6 @@ def test_linked_data():
     fkt.check(result == {'CANCELLED'} and "linked" in msg, f"linked data: a clear message ({msg})")
 
 
-
 def test_a_batch_input_gives_the_collector_back():
     """The batch runs an input without the cyclic garbage collector; it is on again after the
     input, also after one that failed, and off only while it runs."""
