@@ -783,11 +783,11 @@ class Detection:
             else:
                 axis = "Z"
             if axis is not None and axis != searched:
-                first = (self.boxes, self.views, self.scores, self.settings, self.up_found, self.active_passes,
-                         filtered, info, list(self.warnings), self.probe_renders)
+                first = self._search_state()
+                first_result = (filtered, info)
                 before = self.renders
                 self._forget_views()
-                self.probe_renders = first[-1]
+                self.probe_renders = first["probe_renders"]
                 self.settings = dataclasses.replace(self.settings, up_axis=axis)
                 self.up_found = found_up
                 self.active_passes = first_passes
@@ -800,13 +800,22 @@ class Detection:
                     self.warnings.append(f"{doubt} under the up axis {searched}; under {axis}{source} "
                                          f"one at {confidence2:.2f}")
                 else:  # the first search is the report's; the second went into the axis question
-                    (self.boxes, self.views, self.scores, self.settings, self.up_found, self.active_passes,
-                     filtered, info, self.warnings, probe_renders) = first
-                    self.probe_renders = probe_renders + self.renders - before
+                    self.__dict__.update(first)
+                    filtered, info = first_result
+                    self.probe_renders = first["probe_renders"] + self.renders - before
                     self.warnings.append(f"{doubt} under the up axis {searched}; {axis}{source} was searched "
                                          f"too and found {'less' if found2 else 'none'}")
         self.result = self._finish(filtered, info)
         yield Progress(progress[1], progress[1], self.result.message)
+
+    # what one search under an up axis leaves (run() keeps the better of two searches)
+    SEARCH_STATE = ("boxes", "views", "scores", "settings", "up_found", "active_passes", "warnings",
+                    "probe_renders")
+
+    def _search_state(self):
+        state = {k: getattr(self, k) for k in self.SEARCH_STATE}
+        state["warnings"] = list(self.warnings)  # (the one list that is appended to in place)
+        return state
 
     def _looks_along_up(self, on_region):
         """Whether the face of these boxes (on the region, from _strength) looks nearer along
