@@ -46,7 +46,7 @@ def main(argv):
         raise SystemExit(f"{args.sample} has no face box (a negative)")
     bpy.ops.wm.open_mainfile(filepath=os.path.join(args.samples_dir, args.sample + ".blend"), load_ui=False)
     objects = [o for o in bpy.context.view_layer.objects if o.type == 'MESH']
-    pos, _, _ = scene_io.world_arrays(objects)
+    pos, normals, _ = scene_io.world_arrays(objects)
     if args.no_detect:
         weights = np.zeros(len(pos), np.float32)
     else:
@@ -103,7 +103,7 @@ def main(argv):
         kind = "inside" if ins[k] else ("strong" if wmax[k] >= 0.5 else ("weak" if wmax[k] > 0 else "none"))
         rgb[max(py - 3, 0):py + 4, max(px - 3, 0):px + 4] = COLOURS[kind]
         print(f"{kind:6s} x {p[0]:10.4f} y {p[1]:10.4f} z {p[2]:10.4f} weight {wmax[k]:.2f}")
-    q = report.detection_quality(pos, scene_io.world_arrays(objects)[1], weights, box)
+    q = report.detection_quality(pos, normals, weights, box)
     print(f"precision {q['precision']:.3f} recall {q['recall']:.3f} ({q['face_box_vertices']} vertices in the box)")
     out = args.out or os.path.join(os.getcwd(), f"{args.sample}_face_box.png")
     with atomic_path(out) as tmp_out:
