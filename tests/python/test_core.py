@@ -22,7 +22,7 @@ class FakeRenderer:
     """Orthographic views of the synthetic character; remembers what it was asked for."""
 
     def __init__(self, positions, size=128):
-        self.positions, self.size, self.calls = positions, size, []
+        self.positions, self.size, self.calls, self.rendered = positions, size, [], []
         self.centre = (positions.min(0) + positions.max(0)) / 2
         self.radius = float(np.linalg.norm(positions.max(0) - positions.min(0))) / 2
 
@@ -34,8 +34,21 @@ class FakeRenderer:
         if up is None or abs(np.dot(direction, up)) > 0.99:  # as the Blender renderer: the run's up
             up = (0, 0, 1) if abs(direction[2]) < 0.99 else (0, 1, 0)
         view = look_at(c + direction * 3 * self.radius, c, up)
-        self.last = RenderedView(np.zeros((self.size, self.size, 3), np.uint8), view, ortho(half, 0.01, 10 * self.radius))
-        return self.last
+        # the image says which render it is (in every pixel, so a turned copy says it too): the
+        # run may render several views before it searches their images
+        index = len(self.calls) - 1
+        image = np.zeros((self.size, self.size, 3), np.uint8)
+        image[..., 0], image[..., 1] = index % 256, index // 256
+        rv = RenderedView(image, view, ortho(half, 0.01, 10 * self.radius))
+        self.rendered.append(rv)
+        return rv
+
+    def index_of(self, image):
+        """Which render this image (or a turned copy of it) is."""
+        return int(image[0, 0, 0]) + 256 * int(image[0, 0, 1])
+
+    def view_of(self, image):
+        return self.rendered[self.index_of(image)]
 
 
 def found(boxes):
@@ -51,7 +64,7 @@ class OracleDetector:
         self.positions, self.is_face, self.false_box, self.renderer = positions, is_face, false_box, None
 
     def detect(self, image):
-        rv = self.renderer.last
+        rv = self.renderer.view_of(image)
         h, w = image.shape[:2]
         boxes = []
         cam_dir = np.linalg.inv(rv.view)[:3, 2]
@@ -135,7 +148,7 @@ class PassOracle(OracleDetector):
         self.pass_name = pass_name
 
     def detect(self, image):
-        if self.renderer.calls[-1][1] != self.pass_name:
+        if self.renderer.calls[self.renderer.index_of(image)][1] != self.pass_name:
             return found([])
         return super().detect(image)
 
@@ -342,7 +355,7 @@ class LandmarkOracle:
         self.renderer = None
 
     def detect(self, image):
-        rv = self.renderer.last
+        rv = self.renderer.view_of(image)
         h, w = image.shape[:2]
         cam_dir = np.linalg.inv(rv.view)[:3, 2]
         boxes, marks = [], []
@@ -434,7 +447,7 @@ class UprightOracle(LandmarkOracle):
     camera's up within 45 degrees of the face's."""
 
     def detect(self, image):
-        cam_up = np.linalg.inv(self.renderer.last.view)[:3, 1]
+        cam_up = np.linalg.inv(self.renderer.view_of(image).view)[:3, 1]
         if cam_up @ (self.rotation @ np.array([0, 0, 1.0])) < math.cos(math.radians(45)):
             return types.SimpleNamespace(boxes=np.zeros((0, 5), np.float32), cascade=np.zeros(0, np.int32),
                                          landmarks=np.zeros((0, 6, 2), np.float32))

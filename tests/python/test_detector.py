@@ -184,3 +184,60 @@ def test_detectors_load_in_the_background_and_a_bad_file_is_reported_at_first_us
             sources.detect(np.zeros((64, 64, 3), np.uint8))
     good = detectors.Sources(fk, Settings(detector="CASCADES"))
     assert [type(det) for _, det in good.parts] == [fk.FaceDetector] and good.closeup is good
+
+
+def same_found(a, b):
+    return (np.array_equal(a.boxes, b.boxes) and np.array_equal(a.cascade, b.cascade)
+            and np.array_equal(a.landmarks, b.landmarks, equal_nan=True))
+
+
+@pytest.mark.parametrize("detector", ["HYBRID", "CASCADES"])
+def test_images_are_searched_two_at_a_time_with_the_same_results(fk, face_image, detector, monkeypatch):
+    """detect_images: two images at once, the second by second copies of the detectors on the
+    helper thread; every image's result is what detect() alone gives, in order (an odd count
+    too), for the views, the close-ups and the probe's landmark detector."""
+    from facekeep.core import detectors
+    from facekeep.core.settings import Settings
+    monkeypatch.setattr(detectors, "PAIRS", True)  # (also on a one-core machine)
+    sources = detectors.Sources(fk, Settings(detector=detector))
+    turned = [np.ascontiguousarray(np.rot90(face_image, k)) for k in range(4)]
+    images = [face_image, np.zeros_like(face_image), turned[2], turned[1], face_image[::2, ::2]]
+    candidates = [sources, sources.closeup] + ([sources.landmark_detector] if detector == "HYBRID" else [])
+    for det in candidates:
+        twin = det._twin_parts()
+        assert twin is not None and len(twin) == len(det.parts)
+        assert all(a is not b and type(a) is type(b) for (_, a), (_, b) in zip(det.parts, twin))
+        alone = [det.detect(image) for image in images]
+        assert len(alone[0].boxes) >= 1 and len(alone[1].boxes) == 0
+        for count in (1, 2, 5):
+            together = detectors.detect_images(det, images[:count])
+            assert len(together) == count and all(same_found(a, b) for a, b in zip(alone, together))
+
+
+def test_an_error_of_either_image_of_a_pair_is_raised(fk, face_image, monkeypatch):
+    """A failure on the helper thread (or on the caller's) reaches the caller, after both
+    images of the pair are done."""
+    from facekeep.core import detectors
+    from facekeep.core.settings import Settings
+    monkeypatch.setattr(detectors, "PAIRS", True)
+    sources = detectors.Sources(fk, Settings(detector="CASCADES"))
+    bad = np.zeros((0, 5, 3), np.uint8)  # an empty image: the native detector refuses it
+    for pair in ([face_image, bad], [bad, face_image]):
+        with pytest.raises(ValueError):
+            sources.detect_many(pair)
+    assert len(sources.detect_many([face_image, face_image])) == 2  # and the next pair works
+
+
+def test_a_detector_without_detect_many_is_asked_image_by_image():
+    from facekeep.core import detectors
+
+    class One:
+        def __init__(self):
+            self.seen = []
+
+        def detect(self, image):
+            self.seen.append(image)
+            return image * 2
+
+    one = One()
+    assert detectors.detect_images(one, [1, 2, 3]) == [2, 4, 6] and one.seen == [1, 2, 3]

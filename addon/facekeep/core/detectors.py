@@ -30,6 +30,7 @@ def model_status(model="BACK", model_dir=MODEL_DIR):
 
 
 _LOADER = None
+_HELPER = None
 
 
 def _load(make, argument):
@@ -39,6 +40,30 @@ def _load(make, argument):
     if _LOADER is None:
         _LOADER = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="facekeep-load")
     return _LOADER.submit(make, argument)
+
+
+def _helper():
+    """The thread that searches every second image of a pair (one per process)."""
+    global _HELPER
+    if _HELPER is None:
+        _HELPER = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="facekeep-detect")
+    return _HELPER
+
+
+# Two images are searched at once, each by its own copy of the networks: BlazeFace's ~100
+# small layers keep two cores only partly busy, so two forward passes side by side took 9.8 ms
+# per image (back + front model) against 14.9 ms one after the other (OpenCV 4.6 with TBB,
+# 2 cores); results are the same (each image's own pass). A one-core machine searches one at
+# a time.
+PAIRS = (os.cpu_count() or 1) > 1
+
+
+def detect_images(detector, images):
+    """`detector.detect` of every image, in order; two at a time when it can (detect_many)."""
+    many = getattr(detector, "detect_many", None)
+    if many is not None:
+        return many(images)
+    return [detector.detect(image) for image in images]
 
 
 # the smallest face a close-up's cascades look for, as a share of the image side. A close-up
@@ -73,10 +98,10 @@ class Sources:
         self.names = []   # a name per source: cascade file names, then "blazeface-..."
         self.warnings = []
         self._cnn_type = fk.BlazeFace
-        loads = []  # (first source index, future of the detector)
+        makers = []  # (first source index, constructor, its argument)
         if settings.detector in ("CASCADES", "BOTH", "HYBRID"):
             paths = settings.cascade_paths()
-            loads.append((len(self.names), _load(fk.FaceDetector, paths)))
+            makers.append((len(self.names), fk.FaceDetector, paths))
             self.names += [os.path.basename(p) for p in paths]
         if settings.detector in ("CNN", "BOTH", "HYBRID"):
             models = ("BACK", "FRONT") if settings.cnn_model == "BOTH" else (settings.cnn_model,)
@@ -87,9 +112,15 @@ class Sources:
                 if path is None:
                     self.warnings.append(message)
                 else:
-                    loads.append((len(self.names), _load(fk.BlazeFace, path)))
+                    makers.append((len(self.names), fk.BlazeFace, path))
                     self.names.append("blazeface-" + model.lower())
+        loads = [(first, _load(make, argument)) for first, make, argument in makers]
+        # second copies (for pairs), after every first one: the first image does not wait for them
+        twins = [(first, _load(make, argument)) for first, make, argument in makers] if PAIRS else []
         self._loading = (loads, settings.detector == "HYBRID")
+        self._twin_loads = twins
+        self._twins = None  # {first source index: second copy}, once loaded
+        self._root = self   # (a _subset's twins are its root's)
         self._parts = self._closeup_parts = self._closeup = self._cnn = None
         self._error = None  # a detector that did not load: raised at every use
 
@@ -103,8 +134,9 @@ class Sources:
         try:
             made = [(first, future.result()) for first, future in loads]
         except Exception as exc:
-            for _, future in loads:
+            for _, future in loads + self._twin_loads:
                 future.cancel()
+            self._twin_loads = []
             self._loading = None
             # a file the native loader refuses (ValueError, with its reason) is the user's
             # error; anything else stays what it is; both are raised at every later use too
@@ -155,6 +187,7 @@ class Sources:
             parts, parts, self.names, [], self._cnn_type
         sub._cnn = [(first, det) for first, det in parts if isinstance(det, self._cnn_type)]
         sub._closeup = sub
+        sub._root = self._root
         return sub
 
     @property
@@ -164,9 +197,56 @@ class Sources:
         self._ready()
         return self._subset(self._cnn) if self._cnn else None
 
+    def _twin_parts(self):
+        """The parts with each detector replaced by its second copy, or None when there is none
+        (one core, or a copy that did not load: one image at a time then)."""
+        parts = self.parts
+        root = self._root
+        if root._twins is None:
+            loads, root._twin_loads, twins = root._twin_loads, [], {}
+            for first, future in loads:
+                try:
+                    twins[first] = future.result()
+                except Exception:  # (the first copy of that file loaded): search one at a time
+                    twins = {}
+                    break
+            root._twins = twins
+        out = []
+        for first, det in parts:
+            if first not in root._twins:
+                return None
+            twin = root._twins[first]
+            out.append((first, LargeFaces(twin) if isinstance(det, LargeFaces) else twin))
+        return out
+
     def detect(self, image):
+        return self._detect_with(self.parts, image)
+
+    def detect_many(self, images):
+        """detect() of every image, in order: two at a time, the second on the helper thread
+        with the second copies (PAIRS)."""
+        images = list(images)
+        twin = self._twin_parts() if len(images) > 1 else None
+        if twin is None:
+            return [self.detect(image) for image in images]
+        out = []
+        for i in range(0, len(images), 2):
+            if i + 1 == len(images):
+                out.append(self._detect_with(self.parts, images[i]))
+                break
+            second = _helper().submit(self._detect_with, twin, images[i + 1])
+            try:
+                first = self._detect_with(self.parts, images[i])
+            except BaseException:
+                concurrent.futures.wait([second])
+                raise
+            out += [first, second.result()]
+        return out
+
+    @staticmethod
+    def _detect_with(parts, image):
         boxes, source, landmarks = [], [], []
-        for first, det in self.parts:
+        for first, det in parts:
             found = det.detect(image)
             boxes.append(found.boxes)
             source.append(found.cascade + first)

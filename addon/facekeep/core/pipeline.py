@@ -24,7 +24,7 @@ import typing
 
 import numpy as np
 
-from .detectors import LANDMARKS, Sources
+from .detectors import LANDMARKS, Sources, detect_images
 from .errors import FaceKeepError
 from .settings import UP_AXES
 
@@ -155,6 +155,9 @@ MIN_AGREEING_DIRECTIONS = 2
 # The landmarks whose agreement decides whether a CNN box counts (core.detectors.LANDMARKS order):
 # the eyes, the nose tip and the mouth; the ears are often hidden.
 CORE_LANDMARKS = (0, 1, 2, 3)
+# Views are rendered this many at a time, then their images searched side by side
+# (core.detectors.detect_images); the images of a pair are all that is held.
+VIEWS_AT_ONCE = 2
 # Occluders (other scene objects) may be larger than the character (a floor), but none that
 # lies a hundred character sizes away can hide any of it: their coordinates are clamped there.
 OCCLUDER_REACH = 100.0
@@ -325,42 +328,52 @@ class Detection:
 
     # -- one view -------------------------------------------------------------------------
 
-    def _process(self, renderer, direction, kind, frame=None, passes=None, record=None):
-        """Render `direction` in `passes` (default: the active ones), detect and score; record:
-        an earlier view of that direction that gets more passes."""
-        if record is None:
-            record = {"direction": [float(x) for x in direction], "kind": kind, "boxes": 0, "frame": frame,
-                      "index": len(self.views)}
-            self.views.append(record)
-        view_index = record["index"]
-        for pass_name in (passes or self.active_passes):
+    def _record(self, direction, kind, frame):
+        """A new rendered direction (its boxes counted as they are scored)."""
+        record = {"direction": [float(x) for x in direction], "kind": kind, "boxes": 0, "frame": frame,
+                  "index": len(self.views)}
+        self.views.append(record)
+        return record
+
+    def _process(self, renderer, jobs):
+        """Render every (view record, pass name) of `jobs` (one kind of view), search the images
+        (core.detectors.detect_images: two at a time) and score them in order."""
+        rendered = []
+        for record, pass_name in jobs:
             t = time.perf_counter()
-            rv = renderer.render(np.asarray(direction, np.float64), pass_name, frame, up=self.settings.up)
+            rendered.append(renderer.render(np.asarray(record["direction"], np.float64), pass_name, record["frame"],
+                                            up=self.settings.up))
             self.renders += 1
             self.timings["render"] += time.perf_counter() - t
-            t = time.perf_counter()
-            detector = getattr(self.detector, "closeup", self.detector) if kind == "refine" else self.detector
-            found = detector.detect(rv.image)
-            self.timings["detect"] += time.perf_counter() - t
-            t = time.perf_counter()
-            h, w = rv.image.shape[:2]
-            marks = getattr(found, "landmarks", None)
-            for i, (box, cascade) in enumerate(zip(found.boxes, found.cascade)):
-                gain = np.zeros_like(self.scores)
-                # each box on its own, so that confidence can ask where every box landed
-                self.fk.score_view(self.mesh, self.occluders, rv.view, rv.projection, w, h,
-                                   box[None, :4], gain)
-                has_marks = marks is not None and bool(np.isfinite(marks[i]).all())
-                if not gain.any():  # the box saw no vertex: a face inside large triangles
-                    self._surface_gains(rv, w, h, box, marks[i] if has_marks else None, gain)
-                hit = np.flatnonzero(gain)
-                self.boxes.append({"view": view_index, "pass": pass_name, "kind": kind,
-                                   "cascade": int(cascade), "neighbors": float(box[4]), "vertices": hit,
-                                   "gains": gain[hit], "marks": {}, "has_landmarks": has_marks})
-                record["boxes"] += 1
-                if has_marks:
-                    self._project_landmarks(rv, w, h, marks[i], self.boxes[-1])
-            self.timings["score"] += time.perf_counter() - t
+        t = time.perf_counter()
+        kind = jobs[0][0]["kind"]
+        detector = getattr(self.detector, "closeup", self.detector) if kind == "refine" else self.detector
+        founds = detect_images(detector, [rv.image for rv in rendered])
+        self.timings["detect"] += time.perf_counter() - t
+        t = time.perf_counter()
+        for (record, pass_name), rv, found in zip(jobs, rendered, founds):
+            self._score(record, pass_name, rv, found)
+        self.timings["score"] += time.perf_counter() - t
+
+    def _score(self, record, pass_name, rv, found):
+        """One image's boxes: each box's gains on the vertices its circle sees (score_view), its
+        landmarks cast onto the surface."""
+        h, w = rv.image.shape[:2]
+        marks = getattr(found, "landmarks", None)
+        for i, (box, cascade) in enumerate(zip(found.boxes, found.cascade)):
+            gain = np.zeros_like(self.scores)
+            # each box on its own, so that confidence can ask where every box landed
+            self.fk.score_view(self.mesh, self.occluders, rv.view, rv.projection, w, h, box[None, :4], gain)
+            has_marks = marks is not None and bool(np.isfinite(marks[i]).all())
+            if not gain.any():  # the box saw no vertex: a face inside large triangles
+                self._surface_gains(rv, w, h, box, marks[i] if has_marks else None, gain)
+            hit = np.flatnonzero(gain)
+            self.boxes.append({"view": record["index"], "pass": pass_name, "kind": record["kind"],
+                               "cascade": int(cascade), "neighbors": float(box[4]), "vertices": hit,
+                               "gains": gain[hit], "marks": {}, "has_landmarks": has_marks})
+            record["boxes"] += 1
+            if has_marks:
+                self._project_landmarks(rv, w, h, marks[i], self.boxes[-1])
 
     @property
     def normals(self):
@@ -633,11 +646,14 @@ class Detection:
         return out
 
     def _views(self, renderer, dirs, kind, frame, label, progress):
-        """Render, detect and score `dirs`; progress = [done, total], advanced in place."""
-        per_view = len(self.active_passes)
-        for d in dirs:
-            self._process(renderer, d, kind, frame=frame)
-            progress[0] += per_view
+        """Render, detect and score `dirs`, two directions at a time (their images are searched
+        side by side); progress = [done, total], advanced in place."""
+        passes = self.active_passes
+        dirs = list(dirs)
+        for i in range(0, len(dirs), VIEWS_AT_ONCE):
+            records = [self._record(d, kind, frame) for d in dirs[i:i + VIEWS_AT_ONCE]]
+            self._process(renderer, [(r, p) for r in records for p in passes])
+            progress[0] += len(passes) * len(records)
             yield Progress(progress[0], progress[1], f"{label} {len(self.views)}: {len(self.boxes)} boxes")
 
     def _more_passes(self, renderer, progress):
@@ -646,10 +662,14 @@ class Detection:
         extra = tuple(p for p in self.settings.passes if p not in self.active_passes)
         self.active_passes = tuple(self.settings.passes)
         progress[1] += len(self.views) * len(extra)
-        for record in list(self.views):
-            self._process(renderer, record["direction"], record["kind"], frame=record["frame"], passes=extra,
-                          record=record)
-            progress[0] += len(extra)
+        records = list(self.views)
+        while records:
+            # views of one kind at a time (the close-ups search with their own detector)
+            chunk = [records.pop(0)]
+            while records and len(chunk) < VIEWS_AT_ONCE and records[0]["kind"] == chunk[0]["kind"]:
+                chunk.append(records.pop(0))
+            self._process(renderer, [(r, p) for r in chunk for p in extra])
+            progress[0] += len(extra) * len(chunk)
             yield Progress(progress[0], progress[1], f"{extra[0]} pass {len(self.boxes)} boxes")
 
     def _probe_up(self, renderer):
@@ -670,8 +690,8 @@ class Detection:
             self.timings["render"] += time.perf_counter() - t
             t = time.perf_counter()
             h, w = rv.image.shape[:2]
-            for k in range(4):
-                found = detector.detect(np.ascontiguousarray(np.rot90(rv.image, k)))
+            turned = detect_images(detector, [np.ascontiguousarray(np.rot90(rv.image, k)) for k in range(4)])
+            for k, found in enumerate(turned):
                 marks = getattr(found, "landmarks", None)
                 if marks is None:
                     continue
