@@ -223,20 +223,19 @@ class Sources:
         return self._detect_with(self.parts, image)
 
     def detect_many(self, images):
-        """detect() of every image, in order: two at a time, the second on the helper thread
-        with the second copies (PAIRS)."""
-        images = list(images)
-        twin = self._twin_parts() if len(images) > 1 else None
-        if twin is None:
-            return [self.detect(image) for image in images]
+        """detect() of every image (an iterable), in order: two at a time, the second on the
+        helper thread with the second copies (PAIRS)."""
+        images = iter(images)  # (taken as they are searched: a generator holds two at a time)
+        twin = self._twin_parts()
         out = []
-        for i in range(0, len(images), 2):
-            if i + 1 == len(images):
-                out.append(self._detect_with(self.parts, images[i]))
-                break
-            second = _helper().submit(self._detect_with, twin, images[i + 1])
+        for image in images:
+            other = next(images, None) if twin is not None else None
+            if other is None:
+                out.append(self._detect_with(self.parts, image))
+                continue
+            second = _helper().submit(self._detect_with, twin, other)
             try:
-                first = self._detect_with(self.parts, images[i])
+                first = self._detect_with(self.parts, image)
             except BaseException:
                 concurrent.futures.wait([second])
                 raise

@@ -208,6 +208,12 @@ def nearest_axis(v):
     return max(UP_AXES, key=lambda n: float(np.asarray(UP_AXES[n], np.float64) @ np.asarray(v, np.float64)))
 
 
+def on_axis(v):
+    """Whether the direction v is a coordinate axis (as the probe's six; to float precision)."""
+    v = np.asarray(v, np.float64)
+    return bool(np.allclose(v, UP_AXES[nearest_axis(v)], rtol=0.0, atol=1e-6))
+
+
 def vote_axis(faces):
     """The up axis that faces vote for, or None: each (score, mouth -> between the eyes) votes
     its score for the axis nearest to its direction. A vote, not the best face: a face-like
@@ -307,6 +313,11 @@ class Detection:
         self.probe_renders = 0    # AUTO up axis: the probe's images
         self.up_found = False     # AUTO found the up axis (else Z was assumed)
         self.probed = False       # AUTO: the six-view probe has run
+        # AUTO up axis, until the probe has run: full views along a coordinate axis in the first
+        # pass, {view index: (RenderedView, camera up)}; the probe renders the same six directions
+        # and takes these instead of rendering them again
+        self.auto_up = self.settings.up_axis == "AUTO"
+        self.axis_views = {}
         self.result = None
         self.timings["prepare"] += time.perf_counter() - t
 
@@ -344,6 +355,9 @@ class Detection:
             rendered.append(renderer.render(np.asarray(record["direction"], np.float64), pass_name, record["frame"],
                                             up=self.settings.up))
             self.renders += 1
+            if self.auto_up and not self.probed and pass_name == self.settings.passes[0] and \
+                    record["frame"] is None and record["kind"] == "sampling" and on_axis(record["direction"]):
+                self.axis_views[record["index"]] = (rendered[-1], tuple(self.settings.up))
             self.timings["render"] += time.perf_counter() - t
         t = time.perf_counter()
         kind = jobs[0][0]["kind"]
@@ -682,16 +696,32 @@ class Detection:
         if detector is None:
             return None, 0
         pass_name = self.settings.passes[0]  # the pass every view renders
+        views = []  # per direction: (RenderedView, faces already known, the quarter turns to search)
+        t = time.perf_counter()
         for d in np.vstack([np.eye(3), -np.eye(3)]):
             cam_up = (0.0, 1.0, 0.0) if abs(d[2]) > 0.5 else (0.0, 0.0, 1.0)
-            t = time.perf_counter()
-            rv = renderer.render(d, pass_name, None, up=cam_up)
-            renders += 1
-            self.timings["render"] += time.perf_counter() - t
-            t = time.perf_counter()
+            seen = self._axis_view(d, cam_up)
+            if seen is None:
+                views.append((renderer.render(d, pass_name, None, up=cam_up), [], range(4)))
+                renders += 1
+                continue
+            # a sampling view showed this already: its image, and its boxes as the first turn
+            index, rv = seen
+            known = []
+            for b in self.boxes:
+                k = [b["marks"].get(i) for i in (0, 1, 3)]
+                if b["view"] == index and b["pass"] == pass_name and all(p is not None for p in k):
+                    known.append((b["neighbors"], face_up(*k)))
+            views.append((rv, known, range(1, 4)))
+        self.timings["render"] += time.perf_counter() - t
+        t = time.perf_counter()
+        turned = iter(detect_images(detector, (np.ascontiguousarray(np.rot90(rv.image, k))
+                                               for rv, _, turns in views for k in turns)))
+        for rv, known, turns in views:
+            faces += known
             h, w = rv.image.shape[:2]
-            turned = detect_images(detector, [np.ascontiguousarray(np.rot90(rv.image, k)) for k in range(4)])
-            for k, found in enumerate(turned):
+            for k in turns:
+                found = next(turned)
                 marks = getattr(found, "landmarks", None)
                 if marks is None:
                     continue
@@ -707,8 +737,17 @@ class Detection:
                         continue
                     p3 = origins + hit[:, None] * dirs
                     faces.append((float(box[4]), face_up(p3[0], p3[1], p3[2])))
-            self.timings["detect"] += time.perf_counter() - t
+        self.timings["detect"] += time.perf_counter() - t
         return vote_axis(faces), renders
+
+    def _axis_view(self, direction, cam_up):
+        """(view index, RenderedView) of a full sampling view in the first pass from this
+        direction with this camera up, or None."""
+        for index, (rv, up) in self.axis_views.items():
+            if np.allclose(self.views[index]["direction"], direction, rtol=0.0, atol=1e-6) and \
+                    np.allclose(up, cam_up, rtol=0.0, atol=1e-6):
+                return index, rv
+        return None
 
     def _axis_from_boxes(self):
         """The axis the boxes so far vote for (vote_axis: each box whose eyes and mouth landed
@@ -723,7 +762,7 @@ class Detection:
     def _forget_views(self):
         """Drop what the views so far found (rendered with a wrong up axis)."""
         self.probe_renders = self.renders  # every image so far went into finding the axis
-        self.boxes, self.views = [], []
+        self.boxes, self.views, self.axis_views = [], [], {}
         self.scores = np.zeros(len(self.positions), np.float32)
 
     def _choose_up(self, renderer, progress):
@@ -757,6 +796,7 @@ class Detection:
         self.renders += probe
         self.probe_renders += probe
         self.probed = True
+        self.axis_views = {}
         return axis
 
     def run(self, renderer):
