@@ -89,10 +89,11 @@ class Sources:
     """The detectors of a run, as one Detector (core.pipeline.Detector). `closeup` is the one
     for close-up views (HYBRID: the cascades join there), `landmark_detector` BlazeFace alone.
 
-    The detectors load in a second thread while the run goes on (the Haar cascade's XML and the
-    two networks take ~60 ms, Blender's first render ~0.4 s on one core while it compiles its
-    shaders); the first use of any of them waits for all, so a file that does not load is
-    reported there, before any view is detected, in source order."""
+    The detectors load in a second thread while the run goes on (the two cascades' XML take
+    ~50 ms, the two networks ~35 ms, Blender's first render ~0.4 s on one core while it compiles
+    its shaders); the first use of any of them waits for all, so a file that does not load is
+    reported there, before any view is detected, in source order. A second copy of each loads
+    after them, for detect_many's pairs (PAIRS); the first pair waits for those."""
 
     def __init__(self, fk, settings):
         self.names = []   # a name per source: cascade file names, then "blazeface-..."
