@@ -83,15 +83,19 @@ def step():
             bpy.ops.object.mode_set(mode='OBJECT')
         fkt.check(os.path.exists(SHOT), f"screenshot of the panel: {SHOT}")
         if True:
-            # a second run, cancelled with Esc after a few renders
+            # a second run, cancelled with Esc after a few renders (0.5 s)
             victim.vertex_groups.remove(victim.vertex_groups["FaceKeep"])
             del victim["facekeep"]
             state["before"] = fkt.datablocks()
             with bpy.context.temp_override(window=win, area=area, region=region):
                 bpy.ops.object.facekeep_detect('INVOKE_DEFAULT')
             state.update(phase="cancel", t=time.time())
-            return 3.0
+            return 0.5
     if state["phase"] == "cancel":
+        # Esc in the middle of the run: its render scene is there (a run of the victim takes
+        # ~2.5 s; Esc at a fixed 3 s came after its end once rendering got faster)
+        fkt.check(any(s.name.startswith("FaceKeep render") for s in bpy.data.scenes),
+                  "the second run was still going when Esc was pressed")
         win.event_simulate(type='ESC', value='PRESS')
         win.event_simulate(type='ESC', value='RELEASE')
         state.update(phase="after_cancel", t=time.time())
