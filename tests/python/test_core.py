@@ -419,33 +419,35 @@ def test_auto_up_axis_probes_only_when_level_0_does_not_say_z(fk):
     up, lying = out["upright"].result.metrics, out["lying"].result.metrics
     assert (up.up_axis, up.up_axis_detected, up.probe_renders) == ("Z", True, 0)
     assert (lying.up_axis, lying.up_axis_detected) == ("Y", True)
-    # the probe's cost: the forgotten level 0 (4 directions, +-X and +-Y under Z) and the two
-    # probe directions level 0 did not show (+-Z); the other four are level 0's own images
-    assert lying.probe_renders == 2 + 4 and lying.renders == up.renders + 6
+    # the probe's cost: the forgotten level 0 (4 directions, +-X and +-Y under Z); of its six
+    # directions +-X and +-Y are level 0's images, and +-Z (camera up +Y) are level 0's under +Y
+    assert lying.probe_renders == 4 and lying.renders == up.renders + 4
     assert all(abs(np.dot(v["direction"], (0, 1, 0))) < 0.99 for v in out["lying"].views)
     w_up, w_lying = out["upright"].result.weights, out["lying"].result.weights
     assert out["lying"].result.status == out["upright"].result.status == "ok"
     assert np.abs(w_up - w_lying).max() < 0.05
 
 
-@pytest.mark.parametrize("rotation", ["LIE", "UPSIDE_DOWN"])
-def test_the_probe_takes_level_0s_images_with_the_same_vote(fk, rotation):
+@pytest.mark.parametrize("rotation, saved", [("LIE", 6), ("UPSIDE_DOWN", 4)])
+def test_the_probe_and_level_0_share_their_images_with_the_same_result(fk, rotation, saved):
     """The probe's views along +-X and +-Y under Z are level 0's: their images and first-turn
-    boxes are taken, not rendered and searched again, and the run comes out as with all six
-    rendered (lying: level 0 sees no face and the probe decides; upside down: the probe runs
-    too, its six views seeing the face only turned)."""
+    boxes are taken, not rendered and searched again; and level 0 under the axis the probe
+    found takes the probe's images of the same views (+-Z, camera up +Y, under +Y). The run
+    comes out as with every image rendered (lying: level 0 sees no face and the probe finds +Y;
+    upside down: -Z, whose level 0 shares no camera with the probe)."""
     turn = {"LIE": LIE, "UPSIDE_DOWN": np.diag([1.0, -1.0, -1.0])}[rotation]
 
     def render_all(det):
         det._axis_view = lambda direction, cam_up: None
+        det._take_probe_view = lambda record, pass_name: None
     taken, rendered = oracle_run(turn), oracle_run(turn, patch=render_all)
     a, b = taken.result.metrics, rendered.result.metrics
     assert taken.probed and rendered.probed
-    assert b.renders - a.renders == 4 and b.probe_renders - a.probe_renders == 4
+    assert b.renders - a.renders == saved and b.probe_renders - a.probe_renders == saved
     assert (taken.result.status, a.up_axis, a.up_axis_detected, a.confidence) == \
         (rendered.result.status, b.up_axis, b.up_axis_detected, b.confidence)
     assert np.array_equal(taken.result.weights, rendered.result.weights)
-    assert taken.axis_views == {}  # (dropped once the probe has run)
+    assert taken.axis_views == {} and taken.probe_views == []  # (dropped once used)
 
 
 def test_an_up_axis_from_boxes_that_are_not_a_face_is_not_reported_as_found(fk):

@@ -208,6 +208,13 @@ def nearest_axis(v):
     return max(UP_AXES, key=lambda n: float(np.asarray(UP_AXES[n], np.float64) @ np.asarray(v, np.float64)))
 
 
+def _sources(detector):
+    """Which sources a detector runs (core.detectors.Sources: their indices), to tell whether
+    two detectors find the same boxes."""
+    parts = getattr(detector, "parts", None)
+    return [first for first, _ in parts] if parts is not None else detector
+
+
 def on_axis(v):
     """Whether the direction v is a coordinate axis (as the probe's six; to float precision)."""
     v = np.asarray(v, np.float64)
@@ -318,6 +325,9 @@ class Detection:
         # and takes these instead of rendering them again
         self.auto_up = self.settings.up_axis == "AUTO"
         self.axis_views = {}
+        # the probe's own images, [(direction, camera up, RenderedView, boxes of the upright turn
+        # or None)]: the search under the axis it found takes those it would render (+-Z under +Y)
+        self.probe_views = []
         self.result = None
         self.timings["prepare"] += time.perf_counter() - t
 
@@ -349,11 +359,18 @@ class Detection:
     def _process(self, renderer, jobs):
         """Render every (view record, pass name) of `jobs` (one kind of view), search the images
         (core.detectors.detect_images: two at a time) and score them in order."""
-        rendered = []
+        rendered, founds = [], []
         for record, pass_name in jobs:
             t = time.perf_counter()
+            taken = self._take_probe_view(record, pass_name)
+            if taken is not None:
+                rendered.append(taken[0])
+                founds.append(taken[1])
+                self.probe_renders -= 1  # (no longer an extra image: the search uses it)
+                continue
             rendered.append(renderer.render(np.asarray(record["direction"], np.float64), pass_name, record["frame"],
                                             up=self.settings.up))
+            founds.append(None)
             self.renders += 1
             if self.auto_up and not self.probed and pass_name == self.settings.passes[0] and \
                     record["frame"] is None and record["kind"] == "sampling" and on_axis(record["direction"]):
@@ -362,7 +379,9 @@ class Detection:
         t = time.perf_counter()
         kind = jobs[0][0]["kind"]
         detector = getattr(self.detector, "closeup", self.detector) if kind == "refine" else self.detector
-        founds = detect_images(detector, [rv.image for rv in rendered])
+        missing = [i for i, found in enumerate(founds) if found is None]
+        for i, found in zip(missing, detect_images(detector, [rendered[i].image for i in missing])):
+            founds[i] = found
         self.timings["detect"] += time.perf_counter() - t
         t = time.perf_counter()
         for (record, pass_name), rv, found in zip(jobs, rendered, founds):
@@ -697,6 +716,10 @@ class Detection:
             return None, 0
         pass_name = self.settings.passes[0]  # the pass every view renders
         views = []  # per direction: (RenderedView, faces already known, the quarter turns to search)
+        # the upright turn's boxes are what the sampling views' detector would find when it is
+        # the same one (HYBRID and CNN: BlazeFace alone in those views)
+        same_detector = _sources(detector) == _sources(self.detector)
+        self.probe_views = []
         t = time.perf_counter()
         for d in np.vstack([np.eye(3), -np.eye(3)]):
             cam_up = (0.0, 1.0, 0.0) if abs(d[2]) > 0.5 else (0.0, 0.0, 1.0)
@@ -717,11 +740,14 @@ class Detection:
         t = time.perf_counter()
         turned = iter(detect_images(detector, (np.ascontiguousarray(np.rot90(rv.image, k))
                                                for rv, _, turns in views for k in turns)))
-        for rv, known, turns in views:
+        for (rv, known, turns), d in zip(views, np.vstack([np.eye(3), -np.eye(3)])):
             faces += known
             h, w = rv.image.shape[:2]
             for k in turns:
                 found = next(turned)
+                if k == 0:
+                    cam_up = (0.0, 1.0, 0.0) if abs(d[2]) > 0.5 else (0.0, 0.0, 1.0)
+                    self.probe_views.append((d, cam_up, rv, found if same_detector else None))
                 marks = getattr(found, "landmarks", None)
                 if marks is None:
                     continue
@@ -739,6 +765,19 @@ class Detection:
                     faces.append((float(box[4]), face_up(p3[0], p3[1], p3[2])))
         self.timings["detect"] += time.perf_counter() - t
         return vote_axis(faces), renders
+
+    def _take_probe_view(self, record, pass_name):
+        """(RenderedView, boxes or None) of the probe's image of this view, taken out of
+        probe_views, or None: a full sampling view in the first pass, from the same direction
+        with the same camera up (the one this search's axis gives)."""
+        if record["frame"] is not None or record["kind"] != "sampling" or pass_name != self.settings.passes[0]:
+            return None
+        for i, (d, cam_up, rv, found) in enumerate(self.probe_views):
+            if np.allclose(record["direction"], d, rtol=0.0, atol=1e-6) and \
+                    np.allclose(self.settings.up, cam_up, rtol=0.0, atol=1e-6):
+                del self.probe_views[i]
+                return rv, found
+        return None
 
     def _axis_view(self, direction, cam_up):
         """(view index, RenderedView) of a full sampling view in the first pass from this
@@ -915,6 +954,7 @@ class Detection:
                 yield from self._views(renderer, directions, "sampling", None, f"view (level {number})", progress)
             if s.sampling == "DYNAMIC" and self.hit_views() >= s.hit_threshold:
                 break
+        self.probe_views = []  # (level 0 has taken what it could)
         # the face region from the sampling views; close-ups (if any) then re-estimate the total
         filtered, info = self._timed_region()
         up = np.asarray(s.up, np.float64)
