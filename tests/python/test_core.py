@@ -450,6 +450,39 @@ def test_the_probe_and_level_0_share_their_images_with_the_same_result(fk, rotat
     assert taken.axis_views == {} and taken.probe_views == []  # (dropped once used)
 
 
+def test_level_0_searches_a_probe_image_again_when_its_detector_is_not_the_probes(fk):
+    """With another detector in the sampling views than in the probe (BOTH: the cascades too),
+    the probe's image is taken but searched again by the sampling views' detector."""
+    class SamplingDetector:  # what the sampling views run; the probe runs the oracle itself
+        def __init__(self, oracle):
+            self.oracle, self.landmark_detector, self.images = oracle, oracle, 0
+
+        def detect(self, image):
+            self.images += 1
+            return self.oracle.detect(image)
+
+    def render_all(det):
+        det._axis_view = lambda direction, cam_up: None
+        det._take_probe_view = lambda record, pass_name: None
+    runs = {}
+    for label, patch in (("taken", None), ("rendered", render_all)):
+        oracle = LandmarkOracle(LIE)
+        sampling = SamplingDetector(oracle)
+        pos, tris, _, _ = character()
+        pos = (pos.astype(np.float64) @ LIE.T).astype(np.float32)
+        det = Detection(Settings(passes=("shading",), refine=False), pos, tris, detector=sampling)
+        if patch:
+            patch(det)
+        oracle.renderer = FakeRenderer(det.frame_points)
+        list(det.run(oracle.renderer))
+        runs[label] = (det, sampling.images)
+    (taken, n_taken), (rendered, n_rendered) = runs["taken"], runs["rendered"]
+    assert rendered.result.metrics.renders - taken.result.metrics.renders == 6
+    # every image the sampling views used was searched by their detector, taken or rendered
+    assert n_taken == n_rendered == rendered.result.metrics.sampling_views + 4  # (+ level 0 under Z)
+    assert taken.result.metrics.up_axis == "Y" and np.array_equal(taken.result.weights, rendered.result.weights)
+
+
 def test_an_up_axis_from_boxes_that_are_not_a_face_is_not_reported_as_found(fk):
     """A character lying on its back whose 'face' only one direction sees (the probe's, head-on):
     the probe's landmarks choose +Y, but one direction never makes a face, so nothing confirms
