@@ -708,14 +708,16 @@ class Detection:
     def _probe_up(self, renderer):
         """AUTO up axis: render the character from the six axis directions, search each image
         at four quarter turns with the detector's landmarks, cast every face's eyes and mouth
-        onto the surface, and take the axis they vote for (vote_axis).
-        Returns (axis name or None, renders)."""
+        onto the surface, and take the axis they vote for (vote_axis). A view that level 0
+        rendered already (axis_views) is not rendered again, and its boxes are the upright
+        turn's; the images rendered here are kept for the search under the axis found
+        (probe_views). Returns (axis name or None, renders)."""
         faces, renders = [], 0
         detector = getattr(self.detector, "landmark_detector", self.detector)
         if detector is None:
             return None, 0
         pass_name = self.settings.passes[0]  # the pass every view renders
-        views = []  # per direction: (RenderedView, faces already known, the quarter turns to search)
+        views = []  # per direction: (it, camera up, RenderedView, faces already known, turns to search)
         # the upright turn's boxes are what the sampling views' detector would find when it is
         # the same one (HYBRID and CNN: BlazeFace alone in those views)
         same_detector = _sources(detector) == _sources(self.detector)
@@ -725,7 +727,7 @@ class Detection:
             cam_up = (0.0, 1.0, 0.0) if abs(d[2]) > 0.5 else (0.0, 0.0, 1.0)
             seen = self._axis_view(d, cam_up)
             if seen is None:
-                views.append((renderer.render(d, pass_name, None, up=cam_up), [], range(4)))
+                views.append((d, cam_up, renderer.render(d, pass_name, None, up=cam_up), [], range(4)))
                 renders += 1
                 continue
             # a sampling view showed this already: its image, and its boxes as the first turn
@@ -735,18 +737,17 @@ class Detection:
                 k = [b["marks"].get(i) for i in (0, 1, 3)]
                 if b["view"] == index and b["pass"] == pass_name and all(p is not None for p in k):
                     known.append((b["neighbors"], face_up(*k)))
-            views.append((rv, known, range(1, 4)))
+            views.append((d, cam_up, rv, known, range(1, 4)))
         self.timings["render"] += time.perf_counter() - t
         t = time.perf_counter()
         turned = iter(detect_images(detector, (np.ascontiguousarray(np.rot90(rv.image, k))
-                                               for rv, _, turns in views for k in turns)))
-        for (rv, known, turns), d in zip(views, np.vstack([np.eye(3), -np.eye(3)])):
+                                               for _, _, rv, _, turns in views for k in turns)))
+        for d, cam_up, rv, known, turns in views:
             faces += known
             h, w = rv.image.shape[:2]
             for k in turns:
                 found = next(turned)
-                if k == 0:
-                    cam_up = (0.0, 1.0, 0.0) if abs(d[2]) > 0.5 else (0.0, 0.0, 1.0)
+                if k == 0:  # (rendered here)
                     self.probe_views.append((d, cam_up, rv, found if same_detector else None))
                 marks = getattr(found, "landmarks", None)
                 if marks is None:
