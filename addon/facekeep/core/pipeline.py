@@ -221,6 +221,13 @@ def on_axis(v):
     return bool(np.allclose(v, UP_AXES[nearest_axis(v)], rtol=0.0, atol=1e-6))
 
 
+def same_camera(direction, up, other_direction, other_up):
+    """Whether two full views are rendered by the same camera (direction and camera up equal to
+    float precision): the same image."""
+    return bool(np.allclose(direction, other_direction, rtol=0.0, atol=1e-6) and
+                np.allclose(up, other_up, rtol=0.0, atol=1e-6))
+
+
 def vote_axis(faces):
     """The up axis that faces vote for, or None: each (score, mouth -> between the eyes) votes
     its score for the axis nearest to its direction. A vote, not the best face: a face-like
@@ -732,11 +739,7 @@ class Detection:
                 continue
             # a sampling view showed this already: its image, and its boxes as the first turn
             index, rv = seen
-            known = []
-            for b in self.boxes:
-                k = [b["marks"].get(i) for i in (0, 1, 3)]
-                if b["view"] == index and b["pass"] == pass_name and all(p is not None for p in k):
-                    known.append((b["neighbors"], face_up(*k)))
+            known = self._box_faces(b for b in self.boxes if b["view"] == index and b["pass"] == pass_name)
             views.append((d, cam_up, rv, known, range(1, 4)))
         self.timings["render"] += time.perf_counter() - t
         t = time.perf_counter()
@@ -774,8 +777,7 @@ class Detection:
         if record["frame"] is not None or record["kind"] != "sampling" or pass_name != self.settings.passes[0]:
             return None
         for i, (d, cam_up, rv, found) in enumerate(self.probe_views):
-            if np.allclose(record["direction"], d, rtol=0.0, atol=1e-6) and \
-                    np.allclose(self.settings.up, cam_up, rtol=0.0, atol=1e-6):
+            if same_camera(record["direction"], self.settings.up, d, cam_up):
                 del self.probe_views[i]
                 return rv, found
         return None
@@ -784,20 +786,24 @@ class Detection:
         """(view index, RenderedView) of a full sampling view in the first pass from this
         direction with this camera up, or None."""
         for index, (rv, up) in self.axis_views.items():
-            if np.allclose(self.views[index]["direction"], direction, rtol=0.0, atol=1e-6) and \
-                    np.allclose(up, cam_up, rtol=0.0, atol=1e-6):
+            if same_camera(self.views[index]["direction"], up, direction, cam_up):
                 return index, rv
         return None
 
     def _axis_from_boxes(self):
-        """The axis the boxes so far vote for (vote_axis: each box whose eyes and mouth landed
-        on the surface, with its score), or None."""
+        """The axis the boxes so far vote for (vote_axis), or None."""
+        return vote_axis(self._box_faces(self.boxes))
+
+    @staticmethod
+    def _box_faces(boxes):
+        """(score, face_up) of each box whose eyes and mouth landed on the surface: vote_axis's
+        input."""
         faces = []
-        for b in self.boxes:
+        for b in boxes:
             k = [b["marks"].get(i) for i in (0, 1, 3)]
             if all(p is not None for p in k):
                 faces.append((b["neighbors"], face_up(*k)))
-        return vote_axis(faces)
+        return faces
 
     def _forget_views(self):
         """Drop what the views so far found (rendered with a wrong up axis)."""
