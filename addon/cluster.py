@@ -15,6 +15,7 @@ and how long the task waited); exit status 0 when every input was processed, 1 w
 failed or the run was stopped or could not start, 2 for a usage error.
 """
 import argparse
+import contextlib
 import json
 import os
 import signal
@@ -33,6 +34,7 @@ USAGE = ("usage: python3 addon/cluster.py detect INPUT... --output-dir DIR [--sc
 # uses only the standard library and distributed, nothing of FaceKeep ----------------------
 
 POLL_SECONDS = 0.5
+STDERR_TAIL = 64 << 10  # the part of Blender's stderr kept for the error message
 
 
 def _die_with_parent():
@@ -58,27 +60,33 @@ def run_task(spec):
         stop = Event(spec["stop_event"])
     except Exception:  # outside a worker (tests): no stop event
         pass
-    proc = subprocess.Popen(spec["argv"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=_die_with_parent, start_new_session=True)
-    reason = None
-    try:
-        while True:
-            try:
-                proc.wait(timeout=POLL_SECONDS)
-                break
-            except subprocess.TimeoutExpired:
-                pass
-            if time.time() - started > spec["timeout"]:
-                reason = f"timed out after {spec['timeout']:g} s"
-            elif stop is not None and stop.is_set():
-                reason = "stopped"
-            if reason:
-                break
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-    stderr = proc.stderr.read() if proc.stderr else ""
+    # Blender's stderr goes to a file, not a pipe: a file that warns about every missing
+    # texture writes far more than a pipe holds, and a pipe read only after the exit blocks it
+    import tempfile
+    with tempfile.TemporaryFile() as err:
+        proc = subprocess.Popen(spec["argv"], stdout=subprocess.DEVNULL, stderr=err,
+                                preexec_fn=_die_with_parent, start_new_session=True)
+        reason = None
+        try:
+            while True:
+                try:
+                    proc.wait(timeout=POLL_SECONDS)
+                    break
+                except subprocess.TimeoutExpired:
+                    pass
+                if time.time() - started > spec["timeout"]:
+                    reason = f"timed out after {spec['timeout']:g} s"
+                elif stop is not None and stop.is_set():
+                    reason = "stopped"
+                if reason:
+                    break
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+        size = err.seek(0, os.SEEK_END)
+        err.seek(max(0, size - STDERR_TAIL))
+        stderr = err.read().decode("utf-8", errors="replace")
     rep = None
     try:
         with open(spec["report"], encoding="utf-8") as f:
@@ -152,8 +160,19 @@ def log(msg):
     print(msg, file=sys.stderr, flush=True)
 
 
+_stopped_by = {"signal": None}
+
+
 def _sigterm(signum, frame):
+    _stopped_by["signal"] = "SIGTERM"
     raise KeyboardInterrupt
+
+
+def hang_limit(timeout):
+    """Seconds after a task started on a worker past which the client calls the worker hung:
+    the task kills its Blender at `timeout` and answers within a poll, so only a stopped or
+    hung worker process is still silent this long after."""
+    return timeout + 10 + 0.05 * timeout
 
 
 def run(own, args, rest):
@@ -167,23 +186,90 @@ def run(own, args, rest):
     settings = batch.settings_from(args)
     out.lock(name="cluster-lock")  # no second cluster run into this folder
     out.lock(shared=True)          # no local run either, while ours runs
+    out.open_run()                 # its tasks write while it is open (closed before the summary)
     try:
         return _run(own, args, rest, t0, run_id, inputs, settings, out, summary_path, distributed, batch, cluster)
     finally:
+        out.close_run()
         out.remove_temps()
         out.unlock()
 
 
+class _SchedulerLost(Exception):
+    pass
+
+
+def _processing(client):
+    """{task key: worker address} of the tasks the scheduler has running; _SchedulerLost when
+    it cannot be asked."""
+    if client.status != "running":  # reconnecting: the scheduler's tasks are gone even if it comes back
+        raise _SchedulerLost(f"the connection is {client.status}")
+    try:
+        proc = client.processing()
+    except Exception as exc:  # (CommClosedError, OSError, TimeoutError: all mean the scheduler is gone)
+        raise _SchedulerLost(str(exc) or type(exc).__name__) from None
+    return {k: w for w, keys in proc.items() for k in keys}
+
+
+def _watch(client, futures, timeout, on_result, on_error, distributed):
+    """Wait for every future; on_result(fut, report) / on_error(fut, message) for each as it
+    ends. A task running longer than hang_limit(timeout) on its worker is given up (its worker
+    is stopped or hung: the task would have ended itself), and a lost scheduler ends the wait
+    with every unfinished input reported as such."""
+    pending = set(futures)
+    started = {}  # key -> (time first seen running, worker)
+    limit = hang_limit(timeout)
+    while pending:
+        try:
+            done, _ = distributed.wait(list(pending), timeout=2 * POLL_SECONDS, return_when="FIRST_COMPLETED")
+        except Exception:  # the wait's own timeout (its class differs between versions): nothing ended
+            done = set()
+        lost = None
+        for fut in done:
+            pending.discard(fut)
+            if fut.status == "cancelled":  # not by us: the scheduler dropped it (lost, restarted)
+                lost = lost or "the scheduler dropped the task"
+                on_error(fut, None)
+                continue
+            try:
+                on_result(fut, fut.result())
+            except Exception as exc:  # crashed twice, timed out, or its workers kept dying
+                message = str(exc) or type(exc).__name__
+                if type(exc).__name__ == "KilledWorker":
+                    message = f"the workers running it died ({message})"
+                on_error(fut, f"failed twice: {message}")
+        if not pending:
+            break
+        try:
+            running = _processing(client)
+        except _SchedulerLost as exc:
+            lost = str(exc)
+        if lost is not None:
+            return lost
+        now = time.time()
+        for key in [k for k in started if k not in running]:
+            del started[key]  # ended, or back in the queue for its retry
+        for key, worker in running.items():
+            started.setdefault(key, (now, worker))
+        for fut in [f for f in pending if f.key in started and now - started[f.key][0] > limit]:
+            pending.discard(fut)
+            client.cancel([fut])
+            on_error(fut, f"the worker {started[fut.key][1]} gave no answer {limit:.0f} s after it started this "
+                          f"input (the task's own timeout is {timeout:g} s): the worker process is stopped or hung")
+    return None
+
+
 def _run(own, args, rest, t0, run_id, inputs, settings, out, summary_path, distributed, batch, cluster):
     items = batch.plan(inputs, list(args.inputs), out, args.export)
-    results, entries = {}, {}
+    results, failed = {}, {}  # input -> report of this run / input -> why it has none
     for item in items:
         if item.conflict:
             results[item.input] = cluster.write_error_report(out, item, f"refused: {item.conflict}")
             log(f"[facekeep] error   {os.path.basename(item.input)}: {results[item.input]['message']}")
     todo = [i for i in items if not i.conflict]
     if own.resume:
-        skipped = [i for i in todo if cluster.is_done(i, settings.to_dict(), list(args.export))]
+        options = batch.output_options(args, settings)
+        skipped = [i for i in todo if cluster.is_done(i, options)]
         for i in skipped:
             rep = batch.read_report(i.report)
             results[i.input] = dict(rep, skipped=True)
@@ -202,6 +288,8 @@ def _run(own, args, rest, t0, run_id, inputs, settings, out, summary_path, distr
         client = distributed.Client(local)
         where = "a LocalCluster on this machine"
     interrupted = False
+    workers = 0
+    lost = None
     try:
         info = client.scheduler_info()
         workers = len(info.get("workers", {}))
@@ -223,56 +311,105 @@ def _run(own, args, rest, t0, run_id, inputs, settings, out, summary_path, distr
             fut = client.submit(run_task, cluster.task_spec(task), resources={"blender": 1}, retries=1, pure=False,
                                 key=f"facekeep-{item.name}-{run_id}")
             futures[fut] = item
-        done = 0
         tty = cluster.stderr_is_tty()
         cr = "\r" if tty else ""  # a terminal gets one progress bar line, redrawn
+        progress = {"done": 0}
+
+        def count():
+            progress["done"] += 1
+            line = "[facekeep] " + cluster.progress_line(progress["done"], len(todo), time.time() - t0, tty)
+            if tty:
+                print("\r" + line, end="", file=sys.stderr, flush=True)
+            else:
+                log(line)
+
+        def on_result(fut, rep):
+            item = futures[fut]
+            results[item.input] = rep
+            log(f"{cr}[facekeep] {rep.get('status'):<7} {os.path.basename(item.input)} on {rep.get('worker')} "
+                f"({rep.get('task_seconds', 0):.1f} s, waited {rep.get('waited_seconds', 0):.1f} s)")
+            count()
+
+        def on_error(fut, message):
+            item = futures[fut]
+            if message is None:
+                return  # the scheduler was lost: said once for all of them below
+            failed[item.input] = message
+            log(f"{cr}[facekeep] error   {os.path.basename(item.input)}: {message}")
+            count()
+
         try:
-            for fut in distributed.as_completed(list(futures)):
-                item = futures[fut]
-                try:
-                    rep = fut.result()
-                    status = rep.get("status")
-                    log(f"{cr}[facekeep] {status:<7} {os.path.basename(item.input)} on {rep.get('worker')} "
-                        f"({rep.get('task_seconds', 0):.1f} s, waited {rep.get('waited_seconds', 0):.1f} s)")
-                except Exception as exc:  # crashed twice, timed out, or its workers kept dying
-                    message = str(exc) or type(exc).__name__
-                    if type(exc).__name__ == "KilledWorker":
-                        message = f"the workers running it died ({message})"
-                    rep = cluster.write_error_report(out, item, f"failed twice: {message}")
-                    log(f"{cr}[facekeep] error   {os.path.basename(item.input)}: {rep['message']}")
-                results[item.input] = rep
-                done += 1
-                line = "[facekeep] " + cluster.progress_line(done, len(todo), time.time() - t0, tty)
-                if tty:
-                    print("\r" + line, end="", file=sys.stderr, flush=True)
-                else:
-                    log(line)
+            lost = _watch(client, futures, own.timeout, on_result, on_error, distributed)
+            if lost is not None:
+                log(f"[facekeep] the scheduler {where} was lost ({lost}): "
+                    f"{sum(1 for i in todo if i.input not in results and i.input not in failed)} input(s) unfinished")
         except KeyboardInterrupt:
             interrupted = True
-            log("[facekeep] interrupted: cancelling the remaining tasks")
-            stop.set()
-            client.cancel(list(futures))
-            time.sleep(2 * POLL_SECONDS + 1)  # the running tasks kill their Blender
+            _stopped_by["signal"] = _stopped_by["signal"] or "SIGINT"
+            log(f"[facekeep] {_stopped_by['signal']}: cancelling the remaining tasks")
+            if lost is None:
+                with contextlib.suppress(Exception):
+                    stop.set()
+                    client.cancel(list(futures))
+                time.sleep(2 * POLL_SECONDS + 1)  # the running tasks kill their Blender
     finally:
-        client.close()
-        if local is not None:
-            local.close()
+        _close(client, local)
+    # from here on no task of this run puts a file in place (a Blender still running on a lost
+    # or hung worker is refused at its commit), so the statuses below stay true to the folder
+    out.close_run()
     entries = []
     for item in items:
         rep = results.get(item.input)
+        on_disk = batch.read_report(item.report, run_id) if not item.conflict else None
+        if on_disk is not None and (rep is None or rep.get("status") != on_disk.get("status")):
+            rep = dict(on_disk, **{k: v for k, v in (rep or {}).items() if k in ("worker", "waited_seconds",
+                                                                                 "task_seconds")})
         if rep is None:
-            rep = ({"status": "interrupted", "message": "not processed: the run was stopped"} if interrupted else
-                   {"status": "error", "message": "no report was written by this run"})
+            if item.input in failed:
+                rep = cluster.write_error_report(out, item, failed[item.input])
+            elif lost is not None:
+                rep = cluster.write_error_report(out, item, f"not finished: the scheduler was lost ({lost})")
+            elif interrupted:
+                rep = {"status": "interrupted", "message": "not processed: the run was stopped"}
+            else:
+                rep = {"status": "error", "message": "no report was written by this run"}
         entries.append(cluster.entry(item, rep))
     summary = cluster.summary(run_id, inputs, entries, time.time() - t0, interrupted, settings.to_dict(),
-                              own.scheduler or "local", workers)
+                              own.scheduler or "local", workers, signal_name=_stopped_by["signal"] if interrupted
+                              else None, scheduler_lost=lost)
     out.write_json(summary_path, summary)
     c = summary["counts"]
     log(f"[facekeep] {c['ok']} ok, {c['no_face']} no face, {c['error']} failed"
         + (f", {c['interrupted']} not processed (stopped)" if interrupted else "")
         + (f" ({summary['skipped']} skipped by --resume)" if summary["skipped"] else "")
         + f" of {len(inputs)} in {summary['seconds']} s; summary: {summary_path}")
-    return 1 if c["error"] or interrupted else 0
+    return 1 if c["error"] or interrupted or lost else 0
+
+
+def _close(client, local):
+    """Close the client and the LocalCluster without waiting on a stopped worker for ever: a
+    worker process still there after the close is killed."""
+    pids = _local_worker_pids(local) if local is not None else []
+    with contextlib.suppress(Exception):
+        client.close(timeout=10)
+    if local is not None:
+        with contextlib.suppress(Exception):
+            local.close(timeout=10)
+        for pid in pids:
+            with contextlib.suppress(OSError, ValueError, IndexError):
+                with open(f"/proc/{pid}/stat") as f:  # still ours (a child of this process)?
+                    if int(f.read().rsplit(")", 1)[1].split()[1]) == os.getpid():
+                        os.kill(pid, signal.SIGKILL)
+
+
+def _local_worker_pids(local):
+    """Pids of a LocalCluster's worker processes (Nanny -> WorkerProcess -> process)."""
+    pids = []
+    for w in list(getattr(local, "workers", {}).values()):
+        pid = getattr(getattr(getattr(w, "process", None), "process", None), "pid", None)
+        if pid:
+            pids.append(pid)
+    return pids
 
 
 if __name__ == "__main__":

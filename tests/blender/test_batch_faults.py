@@ -103,6 +103,46 @@ h = digest(sphere)
 code, err = run("detect", sphere, "--output-dir", linked, "--export", "obj", *FAST)
 fkt.check(digest(sphere) == h and code == 1, f"an output that is a hard link to the input is refused (exit {code})")
 
+# -- 1b. an artist's saved edit is never replaced; a long name costs nothing ------------------
+# README: "a file FaceKeep did not write is never replaced", "one bad file costs one file"
+edit = os.path.join(work, "edit")
+ball_e = os.path.join(work, "ball_e.obj")
+shutil.copy(sphere, ball_e)
+code, err = run("detect", sphere, "--output-dir", edit, *FAST)
+fkt.check(code == 0, f"a first run into the folder (exit {code}: {err[-200:]})")
+edited = os.path.join(edit, "sphere.blend")
+bpy.ops.wm.open_mainfile(filepath=edited, load_ui=False)  # the artist touches up and saves
+bpy.data.objects[0]["artist"] = "touched up"
+bpy.ops.wm.save_mainfile()
+art = digest(edited)
+code, err = run("detect", sphere, ball_e, "--output-dir", edit, *FAST)
+msgs = {os.path.basename(e["input"]): (e["status"], e["message"]) for e in summary(edit)["results"]}
+fkt.check(code == 1 and digest(edited) == art and msgs["sphere.obj"][0] == "error"
+          and "changed after FaceKeep wrote it" in msgs["sphere.obj"][1] and msgs["ball_e.obj"][0] == "no_face",
+          f"the saved edit is refused with the reason and the other input still runs ({msgs}, exit {code})")
+code, err = run("detect", sphere, "--output-dir", edit, "--force", *FAST)
+fkt.check(code == 0 and digest(edited) != art, f"--force replaces it (exit {code})")
+
+long_in = os.path.join(work, "L" * 210 + ".obj")
+shutil.copy(sphere, long_in)
+weird = os.path.join(work, "weird.blend")
+bpy.ops.wm.read_factory_settings(use_empty=True)
+bpy.ops.mesh.primitive_uv_sphere_add(segments=16, ring_count=8)
+bpy.context.active_object.name = "Head\nobject Evil 1\n9.0"
+bpy.ops.wm.save_as_mainfile(filepath=weird)
+longdir = os.path.join(work, "long")
+code, err = run("detect", long_in, weird, "--output-dir", longdir, "--export", "weights", *FAST)
+s = summary(longdir)
+fkt.check(code == 0 and [e["status"] for e in s["results"]] == ["no_face", "no_face"] and "Traceback" not in err,
+          f"a 210-character stem is processed under a shortened name ({[e['name'][-20:] for e in s['results']]}, "
+          f"exit {code}: {err[-300:]})")
+sys.path.insert(0, os.path.join(fkt.ROOT, "addon"))
+from facekeep.core import weights_file  # noqa: E402
+with open(os.path.join(longdir, "weird.weights")) as f:
+    names = [n for n, _ in weights_file.parse(f.read())]
+fkt.check(names == ["Head\nobject Evil 1\n9.0"], f"an object name with newlines is quoted in .weights ({names})")
+bpy.ops.wm.read_factory_settings(use_empty=True)
+
 # -- 2. a crafted cascade file is refused, not a crash ----------------------------------------
 with open("/usr/share/opencv4/haarcascades/haarcascade_frontalface_alt2.xml") as f:
     xml = f.read()

@@ -30,7 +30,10 @@ def test_task_command():
                         "--name", "a_1", "--up", "Z"]
 
 
-def _done_item(tmp_path, status="ok", settings=None, age=0.0):
+OPTIONS = {"settings": {"a": 1}, "objects": None, "decimate": None, "export": [], "lods": []}
+
+
+def _done_item(tmp_path, status="ok", options=None):
     tmp_path.mkdir(parents=True, exist_ok=True)
     inp = tmp_path / "a.obj"
     inp.write_text("v 0 0 0\n")
@@ -40,31 +43,50 @@ def _done_item(tmp_path, status="ok", settings=None, age=0.0):
     blend = item.outputs[0]
     with open(blend, "w") as f:
         f.write("BLENDER")
-    rep = {"input": str(inp), "name": item.name, "status": status, "settings": settings or {"a": 1},
-           "outputs": [blend]}
+    rep = {"input": str(inp), "name": item.name, "status": status, "options": options or OPTIONS,
+           "outputs": [blend], "input_identity": files.content_identity(str(inp))}
     with open(item.report, "w") as f:
         json.dump(rep, f)
-    if age:
-        t = time.time() - age
-        os.utime(blend, (t, t))
-        os.utime(item.report, (t, t))
     return item, inp
 
 
-def test_resume_skips_complete_newer_outputs(tmp_path):
+def test_resume_skips_complete_outputs_of_the_same_input_and_options(tmp_path):
     item, inp = _done_item(tmp_path)
-    assert cluster.is_done(item, {"a": 1}, [])
-    assert not cluster.is_done(item, {"a": 2}, [])  # other settings: redo
+    assert cluster.is_done(item, OPTIONS)
+    os.utime(inp)  # touched, same content: still done (the hash decides)
+    assert cluster.is_done(item, OPTIONS)
 
 
-def test_resume_redoes_failures_missing_files_and_older_outputs(tmp_path):
+def test_resume_redoes_when_any_output_option_changed(tmp_path):
+    """A run after adding --lods, changing --objects, --export, --decimate or a setting is no
+    resume of the earlier one."""
+    item, inp = _done_item(tmp_path)
+    for key, value in (("lods", [0.5, 0.25]), ("objects", ["Body"]), ("export", ["glb"]), ("decimate", 0.5),
+                       ("settings", {"a": 2})):
+        assert not cluster.is_done(item, dict(OPTIONS, **{key: value})), key
+
+
+def test_resume_redoes_an_input_replaced_by_an_older_file(tmp_path):
+    """`cp -p` or a restore from backup puts other content under the name with an older mtime
+    (here also the same size): redone, since inputs are identified by content."""
+    item, inp = _done_item(tmp_path)
+    old = os.stat(inp)
+    inp.write_text("v 1 0 0\n")  # same size, other content
+    os.utime(inp, ns=(old.st_atime_ns - 10**12, old.st_mtime_ns - 10**12))
+    assert not cluster.is_done(item, OPTIONS)
+
+
+def test_resume_redoes_failures_and_missing_files(tmp_path):
     item, inp = _done_item(tmp_path, status="error")
-    assert not cluster.is_done(item, {"a": 1}, [])
+    assert not cluster.is_done(item, OPTIONS)
     item, inp = _done_item(tmp_path / "x")
     os.remove(item.outputs[0])
-    assert not cluster.is_done(item, {"a": 1}, [])
-    item, inp = _done_item(tmp_path / "y", age=100)  # the input changed after the outputs were made
-    assert not cluster.is_done(item, {"a": 1}, [])
+    assert not cluster.is_done(item, OPTIONS)
+    item, inp = _done_item(tmp_path / "y")
+    rep = json.load(open(item.report))
+    del rep["input_identity"]  # a report of an older FaceKeep: no identity, no resume
+    json.dump(rep, open(item.report, "w"))
+    assert not cluster.is_done(item, OPTIONS)
 
 
 def test_progress_line():
@@ -129,3 +151,145 @@ def test_a_file_that_crashes_blender_twice_is_an_error(tmp_path):
     assert entry["status"] == "error" and "failed twice" in entry["message"] and "-11" in entry["message"]
     assert count.read_text().count("x") == 2
     assert json.load(open(out / "a.report.json"))["status"] == "error"
+
+
+# -- the client against failures of the cluster itself (LocalCluster or a scheduler of its own)
+
+CLIENT = os.path.join(os.path.dirname(batch.__file__), "..", "..", "cluster.py")
+ADDON = os.path.abspath(os.path.join(os.path.dirname(batch.__file__), "..", ".."))
+
+
+def _python_blender(tmp_path, body):
+    """A fake Blender in Python that writes its report as FaceKeep does (through OutputDir,
+    joined to the client's run): argv ... detect INPUT --output-dir DIR --join RUN --name NAME."""
+    path = tmp_path / "fake-blender.py"
+    path.write_text(f"""#!{__import__('sys').executable}
+import json, os, sys, time, signal
+sys.path.insert(0, {ADDON!r})
+from facekeep.core import files
+a = sys.argv
+out_dir, run, name = a[a.index("--output-dir") + 1], a[a.index("--join") + 1], a[a.index("--name") + 1]
+def report(status="ok"):
+    out = files.OutputDir(out_dir, run, joined=True)
+    out.write_json(os.path.join(out_dir, name + ".report.json"),
+                   {{"input": a[a.index("detect") + 1], "name": name, "status": status, "run_id": run,
+                     "outputs": []}})
+""" + body + "\n")
+    path.chmod(path.stat().st_mode | stat.S_IEXEC)
+    return str(path)
+
+
+def _client(tmp_path, blender, *extra, n=1, timeout=120, **kw):
+    import subprocess
+    import sys
+    inputs = []
+    for i in range(n):
+        inp = tmp_path / f"in{i}.obj"
+        inp.write_text(f"v {i} 0 0\n")
+        inputs.append(str(inp))
+    out = tmp_path / "out"
+    p = subprocess.Popen([sys.executable, CLIENT, "detect", *inputs, "--output-dir", str(out), "--blender", blender,
+                          *extra], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+    return p, out
+
+
+def _summary(out):
+    return json.load(open(out / "summary.json"))
+
+
+def test_a_blender_that_writes_megabytes_to_stderr_is_not_blocked(tmp_path):
+    """Real files warn about every missing texture: 1 MB on stderr, far more than a pipe holds,
+    must neither block the task nor make it time out; its error message keeps the last line."""
+    pytest.importorskip("distributed")
+    noisy = "sys.stderr.write(('Warning: texture missing ' * 4 + '\\n') * 12000); sys.stderr.flush()\n"
+    p, out = _client(tmp_path, _python_blender(tmp_path, noisy + "report()"), "--timeout", "60")
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 0, err
+    assert _summary(out)["counts"]["ok"] == 1
+    blender = _python_blender(tmp_path / "x" if (tmp_path / "x").mkdir() is None else tmp_path,
+                              noisy + "print('facekeep: the last word', file=sys.stderr); sys.exit(3)")
+    t = cluster.Task(str(tmp_path / "a.obj"), "a", str(tmp_path), "RUN", [blender], 60, "stop", time.time())
+    t0 = time.time()
+    with pytest.raises(RuntimeError, match="exited \\(3\\): facekeep: the last word"):
+        entry.run_task(cluster.task_spec(t))
+    assert time.time() - t0 < 30
+
+
+def test_a_hung_worker_is_given_up_and_the_run_ends(tmp_path):
+    """The worker process itself stops (SIGSTOP from its Blender here): the client does not wait
+    for ever; after the task's timeout and a grace the input is an error naming a stopped or
+    hung worker, the summary is written, the exit status is 1, and the client leaves no worker."""
+    pytest.importorskip("distributed")
+    late = tmp_path / "late"
+    hang = (f"os.kill(os.getppid(), signal.SIGSTOP); time.sleep({entry.hang_limit(1) + 8})\ntry:\n    report()\n"
+            f"except Exception as exc:\n    open({str(late)!r}, 'w').write(str(exc))")
+    p, out = _client(tmp_path, _python_blender(tmp_path, hang), "--timeout", "1")
+    t0 = time.time()
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 1, err
+    (e,) = _summary(out)["results"]
+    assert e["status"] == "error" and "stopped or hung" in e["message"], e
+    assert time.time() - t0 < entry.hang_limit(1) + 40
+    time.sleep(2)  # its Blender died with the worker the client killed (else its report() is refused)
+    assert not late.exists() or "closed" in late.read_text()
+    assert json.load(open(out / "in0.report.json"))["status"] == "error"
+
+
+def test_a_lost_scheduler_is_named_and_statuses_stay_true_to_the_folder(tmp_path):
+    """The scheduler dies while a task runs: the summary says the scheduler was lost (not 'failed
+    twice: <task key>'), and a Blender still running afterwards cannot write an ok report over
+    what the summary says: the report on disk agrees with the summary."""
+    import subprocess
+    import sys
+    pytest.importorskip("distributed")
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    sched = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                              "--port", str(port), "--no-dashboard"], stderr=subprocess.DEVNULL,
+                             stdout=subprocess.DEVNULL)
+    worker = None
+    try:
+        worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", f"tcp://127.0.0.1:{port}",
+                                   "--nthreads", "1", "--resources", "blender=1", "--no-dashboard",
+                                   "--death-timeout", "60"], stderr=subprocess.DEVNULL, stdout=subprocess.DEVNULL)
+        body = f"os.kill({sched.pid}, signal.SIGKILL); time.sleep(8)\ntry:\n    report()\nexcept Exception as exc:\n" \
+               f"    open({str(tmp_path / 'late')!r}, 'w').write(str(exc))"
+        time.sleep(3)  # (the worker joins the scheduler)
+        p, out = _client(tmp_path, _python_blender(tmp_path, body), "--scheduler", f"tcp://127.0.0.1:{port}",
+                         "--timeout", "60")
+        _, err = p.communicate(timeout=120)
+        assert p.returncode == 1, err
+        summary = _summary(out)
+        (e,) = summary["results"]
+        assert summary["scheduler_lost"] and e["status"] == "error" and "scheduler was lost" in e["message"], e
+        assert "failed twice" not in e["message"]
+        for _ in range(40):  # the fake Blender's late report is refused (or it was killed with its worker)
+            if (tmp_path / "late").exists() or worker.poll() is not None:
+                break
+            time.sleep(0.5)
+        time.sleep(1)
+        assert not (tmp_path / "late").exists() or "closed" in (tmp_path / "late").read_text()
+        assert json.load(open(out / "in0.report.json"))["status"] == e["status"]
+    finally:
+        for proc in (sched, worker):
+            if proc is not None and proc.poll() is None:
+                proc.kill()
+                proc.wait()
+
+
+def test_sigterm_is_named_sigterm(tmp_path):
+    import signal as sig
+    pytest.importorskip("distributed")
+    p, out = _client(tmp_path, _python_blender(tmp_path, "time.sleep(30); report()"), "--timeout", "60")
+    for _ in range(200):  # until the task runs
+        if p.poll() is not None or list(tmp_path.glob("out/.facekeep/run-*")):
+            break
+        time.sleep(0.1)
+    time.sleep(4)
+    p.send_signal(sig.SIGTERM)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 1, err
+    s = _summary(out)
+    assert s["interrupted"] and s["signal"] == "SIGTERM", s

@@ -110,3 +110,168 @@ def test_jobs_are_capped_by_inputs_cores_and_memory():
     assert batch.worker_slots(8, 100, cpus=2, mem_available=64 << 30) == 2
     assert batch.worker_slots(8, 100, cpus=16, mem_available=3 * batch.WORKER_MEMORY) == 3
     assert batch.worker_slots(8, 100, cpus=16, mem_available=1) == 1
+
+
+# -- the output folder as a hostile or careless user leaves it -----------------------------
+
+def _outside(tmp_path):
+    """A folder outside the output folder, holding a file that must stay as it is."""
+    d = tmp_path / "elsewhere"
+    d.mkdir()
+    (d / "precious.txt").write_text("keep me")
+    return d
+
+
+def _untouched(d):
+    return listing(d) == ["precious.txt"] and (d / "precious.txt").read_text() == "keep me"
+
+
+@pytest.mark.parametrize("planted", ["lock", "written", "folder"])
+def test_links_in_the_state_folder_are_refused_and_nothing_lands_outside(tmp_path, planted):
+    """"Nothing FaceKeep writes lands outside --output-dir": a link at .facekeep/lock,
+    .facekeep/written, or .facekeep itself, pointing elsewhere, is refused with the reason; the
+    file or folder it points to is neither truncated, appended to nor written into."""
+    outside = _outside(tmp_path)
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    state = out_dir / files.STATE_DIR
+    if planted == "folder":
+        state.symlink_to(outside)
+    else:
+        state.mkdir()
+        (state / planted).symlink_to(outside / "precious.txt")
+    out = files.OutputDir(out_dir, "R1")
+    with pytest.raises(FaceKeepError, match="link"):
+        out.lock()
+        out.write_json(str(out_dir / "x.report.json"), {"status": "ok"})  # (records in the ledger)
+    out.unlock()
+    assert _untouched(outside)
+
+
+def test_a_state_folder_that_is_a_file_is_refused(tmp_path):
+    (tmp_path / files.STATE_DIR).write_text("not a folder")
+    with pytest.raises(FaceKeepError, match="not a folder"):
+        files.OutputDir(tmp_path, "R1").lock()
+
+
+def _blender_save_over(path, data):
+    """What Blender's save does: write a new file and rename it onto the name (a new inode)."""
+    tmp = str(path) + "@"
+    with open(tmp, "wb") as f:
+        f.write(data)
+    os.replace(tmp, path)
+
+
+def test_an_edit_saved_over_an_output_is_never_replaced(tmp_path):
+    """"A file FaceKeep did not write is never replaced": the artist opens DIR/NAME.blend,
+    touches up the weights, saves; the next run refuses that output (with the reason) instead
+    of replacing the edit. Also an edit written into the same file in place (same inode).
+    --force (OutputDir force) replaces it; an input, a folder or a link never."""
+    target = tmp_path / "char.blend"
+    out = files.OutputDir(tmp_path, "R1")
+    with out.atomic(str(target)) as tmp:
+        open(tmp, "wb").write(b"BLENDER by FaceKeep")
+    assert out.conflict(str(target)) is None  # FaceKeep's own, unchanged: may be replaced
+    _blender_save_over(target, b"BLENDER edited by the artist")
+    again = files.OutputDir(tmp_path, "R2")
+    assert "changed after FaceKeep wrote it" in again.conflict(str(target))
+    with pytest.raises(FaceKeepError, match="changed after FaceKeep wrote it"):
+        with again.atomic(str(target)) as tmp:
+            open(tmp, "wb").write(b"BLENDER new run")
+    assert target.read_bytes() == b"BLENDER edited by the artist"
+    # written into in place: same inode, other size and time
+    with out.atomic(str(tmp_path / "b.weights")) as tmp:
+        open(tmp, "w").write("object \"a\" 1\n1.0\n")
+    with open(tmp_path / "b.weights", "a") as f:
+        f.write("2.0\n")
+    assert "changed" in files.OutputDir(tmp_path, "R3").conflict(str(tmp_path / "b.weights"))
+    forced = files.OutputDir(tmp_path, "R4", force=True)
+    assert forced.conflict(str(target)) is None
+    forced.write_json(str(target), {"replaced": True})
+    assert json.loads(target.read_text()) == {"replaced": True}
+
+
+def test_a_forged_ledger_line_is_no_licence(tmp_path):
+    """A ledger line naming the artist's file, with no identity or a made-up one, or the
+    identity of another file, does not make that file replaceable."""
+    artist = tmp_path / "char.blend"
+    artist.write_bytes(b"the artist's own file")
+    other = tmp_path / "other.blend"
+    other.write_bytes(b"x")
+    files.OutputDir(tmp_path, "R0")._state_fd()
+    with open(tmp_path / files.STATE_DIR / "written", "a") as f:
+        f.write(json.dumps({"name": "char.blend", "run": "forged"}) + "\n")
+        f.write(json.dumps({"name": "char.blend", "run": "forged", "id": [1, 2, 3, 4]}) + "\n")
+        f.write(json.dumps({"name": "char.blend", "run": "forged", "id": files.identity(other)}) + "\n")
+        f.write("{broken\n")
+    out = files.OutputDir(tmp_path, "R1")
+    assert "changed after FaceKeep wrote it" in out.conflict(str(artist))
+    with pytest.raises(FaceKeepError):
+        out.write_json(str(artist), {})
+    assert artist.read_bytes() == b"the artist's own file"
+
+
+def test_a_link_in_the_output_folder_is_not_a_target(tmp_path):
+    outside = _outside(tmp_path)
+    (tmp_path / "char.blend").symlink_to(outside / "precious.txt")
+    out = files.OutputDir(tmp_path, "R1", force=True)
+    assert "is a link" in out.conflict(str(tmp_path / "char.blend"))
+    assert _untouched(outside)
+
+
+def test_a_file_that_appears_after_planning_is_not_replaced(tmp_path):
+    """The check is made again when the file is put in place, not only when the run is planned."""
+    out = files.OutputDir(tmp_path, "R1")
+    target = str(tmp_path / "char.blend")
+    assert out.conflict(target) is None
+    with pytest.raises(FaceKeepError, match="not written by FaceKeep"):
+        with out.atomic(target) as tmp:
+            open(tmp, "w").write("FaceKeep's")
+            open(target, "w").write("saved meanwhile")
+    assert open(target).read() == "saved meanwhile"
+    assert listing(tmp_path) == ["char.blend"]  # (no temporary left)
+
+
+@pytest.mark.parametrize("stem", ["a" * 210, "é" * 120, "x" * 255])
+def test_a_name_too_long_for_the_file_system_is_shortened(tmp_path, stem):
+    """"One bad file costs one file": a 210-character stem (or a 240-byte one in UTF-8) would
+    make FaceKeep's temporary names too long for the file system; the name is shortened the
+    same way in every run, and every output of it can be written."""
+    limit = batch.stem_limit(str(tmp_path))
+    inp = f"/lib/{stem[:250]}.blend"
+    (name,) = batch.output_names([inp], limit=limit)
+    assert len(name.encode()) <= limit and name == batch.output_names([inp], limit=limit)[0]
+    out = files.OutputDir(tmp_path, files.new_token())
+    item = batch.plan([inp], [inp], out, ("weights", "glb", "fbx", "obj"))[0]
+    assert item.conflict is None
+    for target in item.outputs:
+        with out.atomic(target) as tmp:
+            open(tmp, "w").write("x")
+            open(tmp + "@", "w").write("x")  # Blender's saver's name, the longest of all
+    assert len(listing(tmp_path)) == 1 + len(item.outputs)
+    # two long stems that share their first 200 bytes stay two names
+    a, b = batch.output_names(["/l/" + "q" * 230 + "1.obj", "/l/" + "q" * 230 + "2.obj"], limit=limit)
+    assert a != b
+
+
+def test_a_closed_cluster_run_takes_no_late_file(tmp_path):
+    """A task of a cluster run (joined) still running when its client has written the summary
+    (a lost scheduler, a hung worker) cannot put a file in place any more."""
+    client = files.OutputDir(tmp_path, "RUN").open_run()
+    task = files.OutputDir(tmp_path, "RUN", joined=True)
+    task.write_json(str(tmp_path / "a.report.json"), {"status": "ok"})
+    client.close_run()
+    with pytest.raises(FaceKeepError, match="closed"):
+        task.write_json(str(tmp_path / "b.report.json"), {"status": "ok"})
+    assert not (tmp_path / "b.report.json").exists()
+    assert files.remove_temps(str(tmp_path)) == []
+
+
+def test_the_ledger_is_read_incrementally(tmp_path):
+    out = files.OutputDir(tmp_path, "R1")
+    out.write_json(str(tmp_path / "a.json"), {})
+    assert set(out.written()) == {"a.json"}
+    files.OutputDir(tmp_path, "R2").write_json(str(tmp_path / "b.json"), {})
+    assert set(out.written()) == {"a.json", "b.json"}
+    os.remove(tmp_path / files.STATE_DIR / "written")
+    assert out.written() == {}

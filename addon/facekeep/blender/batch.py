@@ -105,6 +105,9 @@ def process(path, name, job, settings, out):
     """One input; returns its report (status ok or no_face). Raises on failure."""
     t0 = time.perf_counter()
     outputs = []
+    if not os.path.isfile(path):
+        raise FaceKeepError(f"{path}: no such file")
+    source = files.content_identity(path)  # what --resume compares the input by
     try:
         with tempfile.TemporaryDirectory() as tmp:
             t = time.perf_counter()
@@ -161,7 +164,8 @@ def process(path, name, job, settings, out):
     return {"input": os.path.abspath(path), "name": name, "status": result.status, "message": message,
             "objects": per_object, "views": m.views, "renders": m.renders, "boxes": m.boxes,
             "confidence": m.confidence, "biased_max_score": m.biased_max_score, "metrics": m.to_dict(),
-            "seconds": timings, "settings": settings.to_dict(), "outputs": outputs, "lods": lods}
+            "seconds": timings, "settings": settings.to_dict(), "outputs": outputs, "lods": lods,
+            "input_identity": source, "options": {k: job[k] for k in core_batch.OUTPUT_OPTIONS}}
 
 
 def _die_with(parent_pid):
@@ -200,7 +204,8 @@ def _no_cyclic_gc():
 def run_items(job):
     """Process job["items"], writing a report for each (also in the coordinator's own process)."""
     settings = Settings.from_dict(job["settings"]).validate()
-    out = files.OutputDir(job["output_dir"], job["run_id"], protect=job["protect"])
+    out = files.OutputDir(job["output_dir"], job["run_id"], protect=job["protect"], force=job.get("force", False),
+                          joined=job.get("joined", False))
     crash_on = os.environ.get("FACEKEEP_TEST_CRASH_ON")  # tests: make this worker die like a segfault
     for item in job["items"]:
         path, name = item["input"], item["name"]
@@ -216,7 +221,12 @@ def run_items(job):
             report = {"input": path, "name": name, "status": "error",
                       "message": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()}
         report["run_id"] = job["run_id"]
-        out.write_json(core_batch.report_path(out.path, name), report)
+        try:
+            out.write_json(core_batch.report_path(out.path, name), report)
+        except (FaceKeepError, OSError) as exc:  # this input has no report; the others go on
+            print(f"[facekeep] error   {os.path.basename(path)}: its report could not be written: {exc}",
+                  file=sys.stderr, flush=True)
+            continue
         conf = report.get("confidence")
         extra = f" confidence {conf:.2f}" if conf is not None else ""
         print(f"[facekeep] {report['status']:7s} {os.path.basename(path)} ({time.perf_counter() - t:.1f} s)"

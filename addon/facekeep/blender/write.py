@@ -122,15 +122,11 @@ def add_decimate(obj, group_name, ratio, height, strength=DECIMATE_STRENGTH, cap
 
 
 def write_weights_file(path, items, importance, atomic=files.atomic_path):
-    """Simplygon-style weights: per object a header line, then one value per vertex, in
-    vertex order (1 + importance * d / d_max: above 1 preserves more). `atomic(path)`: the
-    context manager that gives the temporary name to write (core.files)."""
-    lines = ["# FaceKeep decimation weights: 1 + A * d / d_max per vertex, in vertex order",
-             f"# importance A = {importance}"]
-    for name, w in items:
-        lines.append(f"object {name} {len(w)}")
-        lines.extend(f"{x:.6f}" for x in (1.0 + importance * np.asarray(w, np.float64)))
+    """The `.weights` file of items [(object name, weights)] (core/weights_file.py holds the
+    format). `atomic(path)`: the context manager that gives the temporary name to write."""
+    from ..core.weights_file import format_weights
+    text = format_weights(items, importance)
     with atomic(path) as tmp:
-        with open(tmp, "w") as f:
-            f.write("\n".join(lines) + "\n")
+        with open(tmp, "w", encoding="ascii") as f:
+            f.write(text)
     return path

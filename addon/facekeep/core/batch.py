@@ -171,6 +171,9 @@ def parser():
                      help="add <object>_LOD1, _LOD2, ... at these triangle ratios (e.g. 0.5,0.25,0.1) made by "
                           "FaceKeep's simplifier to the .blend and the glb/fbx exports")
     det.add_argument("--jobs", type=int, default=1, help="Blender processes in parallel")
+    det.add_argument("--force", action="store_true",
+                     help="replace files in the output folder that FaceKeep did not write or that were changed "
+                          "since (an artist's edit); inputs, folders and links are never replaced")
     det.add_argument("--shard", type=_shard, default=None, metavar="K/N", help="process inputs K, K+N, ... (K from 0)")
     # internal: a task of a cluster run (addon/cluster.py) writes its one input into the run's
     # folder under the name the client planned, as part of run RUNID, and no summary
@@ -245,6 +248,16 @@ def read_report(path, run_id=None):
     return rep
 
 
+def write_report(out, path, rep):
+    """Write report `rep` at `path` unless that would replace what must not be replaced (or the
+    file system refuses): True when written. One input's report never ends the run."""
+    try:
+        out.write_json(path, rep)
+        return True
+    except (FaceKeepError, OSError):
+        return False
+
+
 def previous_names(output_dir):
     """{input path: name} of the reports already in output_dir (earlier runs)."""
     out = {}
@@ -255,22 +268,49 @@ def previous_names(output_dir):
     return out
 
 
-def output_names(inputs, previous=None):
+# What the longest name written for an input adds to its stem: the report's temporary name
+# with Blender's saver's "@" (core/files.py temp_name), with room for a level's suffix
+NAME_OVERHEAD = (len(".") + len(".report.json") + len(files.TEMP_MARK) + len(files.new_token()) + len(".json")
+                 + len("@") + len("_LOD99"))
+
+
+def stem_limit(output_dir):
+    """The longest stem (in bytes) whose every output name fits the output folder's file system."""
+    try:
+        name_max = os.pathconf(output_dir if os.path.isdir(output_dir) else os.path.dirname(output_dir),
+                               "PC_NAME_MAX")
+    except (OSError, ValueError):
+        name_max = 255
+    return max(16, name_max - NAME_OVERHEAD)
+
+
+def short_stem(stem, limit):
+    """`stem` when it fits `limit` bytes, else its start (whole characters) and a hash of all
+    of it: the same long stem gives the same short one in every run."""
+    raw = stem.encode("utf-8", errors="surrogateescape")
+    if len(raw) <= limit:
+        return stem
+    head = raw[:limit - 9].decode("utf-8", errors="ignore")
+    return head + "_" + hashlib.sha1(raw).hexdigest()[:8]
+
+
+def output_names(inputs, previous=None, limit=200):
     """A file name stem per input. An input keeps the name an earlier run into the same folder
-    gave it (`previous`, {input: name}); otherwise its file name's stem, plus a short hash of its
-    path when another input of the run, or an earlier one, has that stem."""
-    previous = previous or {}
+    gave it (`previous`, {input: name}); otherwise its file name's stem (shortened to `limit`
+    bytes, stem_limit), plus a short hash of its path when another input of the run, or an
+    earlier one, has that stem."""
+    previous = {k: v for k, v in (previous or {}).items() if len(v.encode("utf-8", "surrogateescape")) <= limit}
     taken = {}
     for inp, name in previous.items():
         taken.setdefault(name, inp)
-    stems = [os.path.splitext(os.path.basename(p))[0] for p in inputs]
+    stems = [short_stem(os.path.splitext(os.path.basename(p))[0], limit - 9) for p in inputs]
     out = []
     for path, stem in zip(inputs, stems):
         path = os.path.abspath(path)
         if path in previous:
             out.append(previous[path])
         elif stems.count(stem) > 1 or taken.get(stem, path) != path:
-            out.append(stem + "_" + hashlib.sha1(path.encode()).hexdigest()[:8])
+            out.append(stem + "_" + hashlib.sha1(path.encode("utf-8", "surrogateescape")).hexdigest()[:8])
         else:
             out.append(stem)
     return out
@@ -292,7 +332,8 @@ def plan(inputs, all_inputs, out, exports, names=None):
     """Items for `inputs` (names over `all_inputs`, so shards agree) with their outputs checked:
     an output that is an input, or a file FaceKeep did not write, refuses that input. names:
     the stems to use for `all_inputs` (a cluster task gets its client's)."""
-    names = dict(zip(all_inputs, names or output_names(all_inputs, previous_names(out.path))))
+    names = dict(zip(all_inputs, names or output_names(all_inputs, previous_names(out.path),
+                                                        stem_limit(out.path))))
     written = out.written()
     items, claimed = [], {}
     for path in inputs:
@@ -416,7 +457,7 @@ def open_output(args, run_id, summary=True):
         os.makedirs(args.output_dir, exist_ok=True)
     except OSError as exc:
         raise FaceKeepError(f"cannot create output folder {args.output_dir}: {exc.strerror}") from None
-    out = files.OutputDir(args.output_dir, run_id, protect=args.inputs)
+    out = files.OutputDir(args.output_dir, run_id, protect=args.inputs, force=getattr(args, "force", False))
     summary_path = os.path.join(out.path, SUMMARY) if summary else None
     why = out.conflict(summary_path) if summary_path else None
     if why:
@@ -434,6 +475,7 @@ def coordinate(args, blender, cli, log=None, inline=None):
     t0 = time.time()
     joined = getattr(args, "join", None)
     inputs, out, summary_path = open_output(args, joined or files.new_token(), summary=not joined)
+    out.joined = bool(joined)
     out.lock(shared=bool(joined))
     try:
         if not joined:  # (a cluster task leaves the temporaries to its client: other tasks are writing)
@@ -445,6 +487,16 @@ def coordinate(args, blender, cli, log=None, inline=None):
         out.unlock()
 
 
+OUTPUT_OPTIONS = ("settings", "objects", "decimate", "export", "lods")
+
+
+def output_options(args, settings):
+    """Every option that changes what a run writes for an input, as plain data (a job carries
+    them; a report records them, and --resume redoes an input whose report's differ)."""
+    return {"settings": settings.to_dict(), "objects": list(args.objects) if args.objects else None,
+            "decimate": args.decimate, "export": list(args.export), "lods": list(args.lods)}
+
+
 def _run(args, blender, cli, log, t0, out, inputs, summary_path, inline=None):
     settings = settings_from(args)
     items = plan(inputs, list(args.inputs), out, args.export, names=[args.name] if getattr(args, "name", None) else None)
@@ -453,8 +505,7 @@ def _run(args, blender, cli, log, t0, out, inputs, summary_path, inline=None):
         if item.conflict:
             rep = {"input": item.input, "name": item.name, "status": "error",
                    "message": f"refused: {item.conflict}", "run_id": out.run_id}
-            if item.conflict.find(item.report) < 0:  # the report itself may be the conflict
-                out.write_json(item.report, rep)
+            write_report(out, item.report, rep)  # (refused too when the report itself is the conflict)
             results[item.input] = rep
             log(f"[facekeep] error   {os.path.basename(item.input)}: {rep['message']}")
     pending = [i for i in items if not i.conflict]
@@ -463,10 +514,9 @@ def _run(args, blender, cli, log, t0, out, inputs, summary_path, inline=None):
         log(f"[facekeep] --jobs {args.jobs} capped to {jobs} (inputs, cores, memory)")
     chunk = max(1, -(-len(pending) // max(jobs, 1)))
     flag = {"signal": None}
-    job = {"run_id": out.run_id, "coordinator_pid": os.getpid(), "output_dir": out.path,
-           "protect": list(args.inputs), "settings": settings.to_dict(), "objects": args.objects,
-           "decimate": args.decimate, "export": list(args.export), "lods": list(args.lods),
-           "total": len(inputs)}
+    job = dict(output_options(args, settings), run_id=out.run_id, coordinator_pid=os.getpid(),
+               output_dir=out.path, protect=list(args.inputs), total=len(inputs), force=out.force,
+               joined=out.joined)
     with tempfile.TemporaryDirectory(prefix="facekeep-run-") as job_dir, _stop_signals(flag):
         workers = _Workers(blender, cli, job_dir, job)
         in_process = inline is not None and len(pending) == 1
@@ -536,7 +586,7 @@ def _collect(out, proc, batch, results, log):
             os.remove(target)
     rep = {"input": bad.input, "name": bad.name, "status": "error", "run_id": out.run_id,
            "message": f"Blender ended ({reason}) while processing this file"}
-    out.write_json(bad.report, rep)
+    write_report(out, bad.report, rep)
     results[bad.input] = rep
     log(f"[facekeep] error   {os.path.basename(bad.input)}: {rep['message']}")
     return missing[1:]

@@ -20,7 +20,7 @@ import json
 import os
 import sys
 
-from . import batch
+from . import batch, files
 
 DONE = ("ok", "no_face")
 
@@ -66,24 +66,20 @@ def forwarded_options(argv):
     return out
 
 
-def is_done(item, settings_dict, exports):
-    """Whether an input already has a complete output that is newer than it, from the same
-    settings and exports: its report says ok or no_face, every file it lists exists, and none is
-    older than the input. What --resume skips."""
+def is_done(item, options):
+    """Whether an input already has a complete output made from the same content with the same
+    options (core/batch.py output_options): its report says ok or no_face, names this input's
+    content (size and SHA-256: an older file restored under the name is not it) and these
+    options, and every file it lists exists. What --resume skips."""
     rep = batch.read_report(item.report)
     if rep is None or rep.get("status") not in DONE or rep.get("name") != item.name:
         return False
-    if rep.get("settings") != settings_dict:
+    if rep.get("options") != options:
         return False
     outputs = rep.get("outputs") or []
-    wanted = set(item.outputs[:-1])
-    if not wanted <= set(outputs):
+    if not set(item.outputs[:-1]) <= set(outputs) or not all(os.path.isfile(p) for p in outputs):
         return False
-    try:
-        since = os.path.getmtime(item.input)
-        return all(os.path.getmtime(p) >= since for p in outputs + [item.report])
-    except OSError:
-        return False
+    return files.same_content(item.input, rep.get("input_identity"))
 
 
 def task_spec(task):
@@ -102,13 +98,14 @@ def entry(item, rep):
             "task_seconds": rep.get("task_seconds"), "skipped": bool(rep.get("skipped"))}
 
 
-def summary(run_id, inputs, entries, seconds, interrupted, settings, scheduler, workers):
+def summary(run_id, inputs, entries, seconds, interrupted, settings, scheduler, workers, signal_name=None,
+            scheduler_lost=None):
     counts = {s: sum(1 for e in entries if e["status"] == s) for s in ("ok", "no_face", "error", "interrupted")}
     return {"command": "detect", "run_id": run_id, "inputs": len(inputs), "counts": counts,
             "seconds": round(seconds, 2), "jobs": workers, "in_process": False, "interrupted": interrupted,
-            "signal": "SIGINT" if interrupted else None, "shard": None, "settings": settings,
-            "scheduler": scheduler, "skipped": sum(1 for e in entries if e.get("skipped")),
-            "results": entries}
+            "signal": signal_name if interrupted else None, "shard": None, "settings": settings,
+            "scheduler": scheduler, "scheduler_lost": scheduler_lost,
+            "skipped": sum(1 for e in entries if e.get("skipped")), "results": entries}
 
 
 def eta(done, total, elapsed):
@@ -129,9 +126,7 @@ def progress_line(done, total, elapsed, tty):
 
 def write_error_report(out, item, message):
     rep = {"input": item.input, "name": item.name, "status": "error", "message": message, "run_id": out.run_id}
-    why = out.conflict(item.report)
-    if why is None:
-        out.write_json(item.report, rep)
+    batch.write_report(out, item.report, rep)
     return rep
 
 
