@@ -87,7 +87,7 @@ def smooth(mesh: Mesh, values: ArrayLike, iterations: int = 1, factor: float = 0
 class SimplifyResult:
     triangles: NDArray[np.int32]
     source: NDArray[np.int32]
-    positions: NDArray[np.float32]
+    positions: NDArray[np.float32] | NDArray[np.float64]
     resample_triangle: NDArray[np.int32]
     resample_weights: NDArray[np.float32]
     collapses: int

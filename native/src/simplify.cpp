@@ -269,9 +269,20 @@ public:
         if (!opt_.keep_positions) resample(out);
         const auto& node_of = mesh_.vertex_node();
         out.positions = mesh_.positions();  // removed vertices as given, survivors where they went
-        for (std::size_t i = 0; i < mesh_.vertex_count(); ++i)
-            if (node_[node_of[i]].alive)
-                for (int k = 0; k < 3; ++k) out.positions[3 * i + k] = static_cast<float>(node_[node_of[i]].pos[k]);
+        const auto& first = mesh_.node_first_vertex();
+        const auto& given = mesh_.positions();
+        for (std::size_t i = 0; i < mesh_.vertex_count(); ++i) {
+            const std::uint32_t n = node_of[i];
+            if (!node_[n].alive) continue;
+            // a node that did not move gives its position exactly as given (relative to the
+            // centre and back, a coordinate of 1e-20 next to one of 1 would not survive)
+            bool moved = false;
+            for (int k = 0; k < 3; ++k)
+                moved |= node_[n].pos[k] != static_cast<double>(given[3 * first[n] + k]) - centre_[k];
+            for (int k = 0; k < 3; ++k)
+                out.positions[3 * i + k] =
+                    moved ? static_cast<float>(node_[n].pos[k] + centre_[k]) : given[3 * first[n] + k];
+        }
         const std::size_t t_count = tri_.size() / 6;
         for (std::size_t t = 0; t < t_count; ++t)
             if (tri_alive_[t]) {
@@ -287,8 +298,18 @@ private:
         const auto& first = mesh_.node_first_vertex();
         const std::size_t n = mesh_.node_count();
         node_.assign(n, Node{});
+        // every position relative to the bounding box's centre: quadrics of a mesh far from the
+        // origin would otherwise subtract squares of its distance (a sphere 1e6 units away lost
+        // half its radius to the cancellation)
+        D3 lo{HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi{-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
         for (std::size_t i = 0; i < n; ++i)
-            for (int k = 0; k < 3; ++k) node_[i].pos[k] = positions[3 * first[i] + k];
+            for (int k = 0; k < 3; ++k) {
+                lo[k] = std::min(lo[k], static_cast<double>(positions[3 * first[i] + k]));
+                hi[k] = std::max(hi[k], static_cast<double>(positions[3 * first[i] + k]));
+            }
+        for (int k = 0; k < 3; ++k) centre_[k] = n ? (lo[k] + hi[k]) / 2 : 0.0;
+        for (std::size_t i = 0; i < n; ++i)
+            for (int k = 0; k < 3; ++k) node_[i].pos[k] = positions[3 * first[i] + k] - centre_[k];
         if (importance)
             for (std::size_t v = 0; v < mesh_.vertex_count(); ++v)
                 node_[node_of[v]].weight = std::max(node_[node_of[v]].weight, importance[v]);
@@ -307,6 +328,9 @@ private:
             ++live_triangles_;
             ++degree[a], ++degree[b], ++degree[c];
         }
+        if (live_triangles_ == 0 && t_count > 0 && opt_.weld_tolerance > 0 && welds_all(positions, triangles, t_count))
+            detail::fail("weld_tolerance ", opt_.weld_tolerance, " welds all ", t_count,
+                         " triangles onto fewer than three positions each (nothing would be left); use a smaller one");
         if (!opt_.keep_positions) keep_input(degree, t_count);
         node_tris_.resize(n);
         for (std::size_t i = 0; i < n; ++i) node_tris_[i].reserve(degree[i]);
@@ -1121,6 +1145,21 @@ private:
     std::uint32_t stamp_counter_ = 0;
     std::vector<std::pair<std::uint32_t, std::uint32_t>> wedge_map_;
     std::size_t live_triangles_ = 0;
+    D3 centre_{0.0, 0.0, 0.0};  // node positions are relative to it
+
+    // Whether the triangles had three distinct corners before the weld (so the tolerance, not
+    // the input, left none)
+    static bool welds_all(const float* positions, const std::uint32_t* triangles, std::size_t t_count) {
+        auto same = [&](std::uint32_t a, std::uint32_t b) {
+            return positions[3 * a] == positions[3 * b] && positions[3 * a + 1] == positions[3 * b + 1] &&
+                   positions[3 * a + 2] == positions[3 * b + 2];
+        };
+        for (std::size_t t = 0; t < t_count; ++t) {
+            const std::uint32_t a = triangles[3 * t], b = triangles[3 * t + 1], c = triangles[3 * t + 2];
+            if (!same(a, b) && !same(b, c) && !same(a, c)) return true;
+        }
+        return false;
+    }
 };
 
 }  // namespace
@@ -1145,6 +1184,8 @@ SimplifyResult simplify(const float* positions, std::size_t vertex_count, const 
     if (!(options.target_error >= 0.0f)) fail("target_error must be >= 0, got ", options.target_error);
     if (!(options.border_weight >= 0.0f) || !std::isfinite(options.border_weight) || options.border_weight > 1e6f)
         fail("border_weight must be in 0..1e6, got ", options.border_weight);
+    if (!(options.weld_tolerance >= 0.0f) || !(options.weld_tolerance < 1.0f))
+        fail("weld_tolerance must be in [0, 1) (a share of the bounding box's diagonal), got ", options.weld_tolerance);
     if (options.refit_iterations < 0 || options.refit_iterations > 100)
         fail("refit_iterations must be in 0..100, got ", options.refit_iterations);
     if (!(options.refit_reverse_weight >= 0.0f) || !std::isfinite(options.refit_reverse_weight) ||

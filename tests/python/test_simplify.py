@@ -126,3 +126,42 @@ def test_bad_meshes_are_refused(fk):
     # no triangles: nothing to do, nothing returned
     r = fk.simplify(np.zeros((3, 3), np.float32), np.zeros((0, 3), np.int32))
     assert r.triangles.shape == (0, 3)
+
+
+def _surface_error(pos, tris, r):
+    """Mean distance of the input's vertices to the LOD's vertices' sphere fit: for a unit sphere
+    simplified, how far its kept vertices are from radius 1 (in units of the radius)."""
+    kept = np.unique(r.triangles)
+    centre = pos.astype(np.float64).mean(axis=0)
+    return float(np.abs(np.linalg.norm(r.positions[kept].astype(np.float64) - centre, axis=1) - 1).mean())
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_a_mesh_far_from_the_origin_simplifies_as_at_the_origin(fk, dtype):
+    """The error does not grow with the distance from the origin: a unit sphere 1e5 and 1e6
+    units away (float32, as Blender gives it; float64 also at 2**30) keeps its shape and its
+    triangle budget as well as at the origin."""
+    pos, tris = sphere(fk, seg=32, noise=0.0)
+    at_origin = fk.simplify(pos, tris, target_ratio=0.1)
+    base = _surface_error(pos, tris, at_origin)
+    far = (1e5, 1e6) if dtype == np.float32 else (1e5, 1e6, 2.0 ** 30)
+    for d in far:
+        moved = (pos.astype(np.float64) + d).astype(dtype)
+        r = fk.simplify(moved, tris, target_ratio=0.1)
+        assert r.positions.dtype == dtype
+        assert abs(len(r.triangles) - len(at_origin.triangles)) <= 2, d
+        # float32 1e6 away holds positions only to 1/16 of a unit: the input itself is that coarse
+        ulp = float(np.spacing(np.float32(d))) if dtype == np.float32 else 0.0
+        assert _surface_error(moved, tris, r) <= 2 * base + ulp, (d, _surface_error(moved, tris, r), base)
+
+
+def test_a_weld_tolerance_that_welds_everything_is_refused(fk):
+    pos, tris = sphere(fk, seg=16, noise=0.0)
+    for bad in (1.0, 5.0, float("nan"), -1e-6):
+        with pytest.raises(ValueError, match="weld_tolerance"):
+            fk.simplify(pos, tris, target_ratio=0.5, weld_tolerance=bad)
+    with pytest.raises(ValueError, match="welds all"):
+        fk.simplify(pos, tris, target_ratio=0.5, weld_tolerance=0.9)
+    # a mesh whose every triangle is degenerate as given is no tolerance's fault: an empty result
+    flat = np.zeros((3, 3), np.float32)
+    assert len(fk.simplify(flat, np.array([[0, 1, 2]]), target_ratio=0.5).triangles) == 0

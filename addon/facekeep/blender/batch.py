@@ -86,8 +86,8 @@ def character(names):
         if missing:
             raise FaceKeepError(f"no object named {', '.join(missing)} in the file")
         objs = [scene_objs[n] for n in names]
-    else:
-        objs = [o for o in scene_objs if o.type == 'MESH']
+    else:  # the LODs of an earlier run (a file FaceKeep wrote, run again) are not the character
+        objs = [o for o in scene_objs if o.type == 'MESH' and "facekeep_lod" not in o]
     objs = [o for o in objs if o.type == 'MESH']
     if not objs:
         raise FaceKeepError("the file holds no mesh object")

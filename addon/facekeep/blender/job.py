@@ -18,6 +18,7 @@ class DetectJob:
         self.settings = settings.validate()
         self.objects = objects or scene_io.character_objects(context, scope)
         self.parts, positions, triangles = scene_io.read_character(context, self.objects)
+        self.positions = positions
         shown = scene_io.rendered_objects(context)
         for o in self.objects:  # the character is rendered even when hidden in the viewport
             if o not in shown:
@@ -54,11 +55,12 @@ class DetectJob:
             raise FaceKeepError("the detection did not finish")
         t = time.perf_counter()
         written = []
+        anchors = scene_io.landmark_anchors(self.parts, self.positions, (result.metrics.landmarks or {}))
         for obj, w in scene_io.split_weights(self.parts, result.weights):
             if len(obj.data.vertices) == 0:  # an empty part (a game model's unused surface): left as it is
                 continue
             write.set_group(obj, self.settings.group_name, w)
-            write.store_metrics(obj, result, self.settings, self.settings.group_name)
+            write.store_metrics(obj, result, self.settings, self.settings.group_name, anchors)
             written.append(obj)
         result.timings["read_scene"] = round(self.read_seconds, 4)
         result.timings["render_setup"] = round(getattr(self, "setup_seconds", 0.0), 4)

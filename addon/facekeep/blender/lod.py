@@ -9,7 +9,6 @@ borders stay closed and only slide along themselves (native/include/facekeep/sim
 """
 import dataclasses
 import json
-import re
 import time
 
 import bpy
@@ -73,8 +72,30 @@ def wedges(mesh):
                   triangles=wedge_of_loop.reshape(-1)[tri_loops].reshape(-1, 3), polygon=tri_poly)
 
 
+NAME_BYTES = 63  # Blender's longest ID name (bytes of UTF-8); a longer one is cut and may get ".001"
+
+
 def lod_name(obj_name, k):
-    return f"{obj_name}{SUFFIX}{k}"
+    """`<name>_LOD<k>`, the name shortened (whole characters) so that the whole fits Blender's
+    63 bytes: the same name in every run, never cut by Blender."""
+    suffix = f"{SUFFIX}{k}"
+    raw = obj_name.encode("utf-8")
+    room = NAME_BYTES - len(suffix.encode())
+    if len(raw) > room:
+        obj_name = raw[:room].decode("utf-8", errors="ignore")
+    return obj_name + suffix
+
+
+# modifiers whose bind data holds the original's vertices: on a LOD they would silently stop
+# deforming (a bind that no longer fits), so they are left out and the report says so
+def _bound(m):
+    if m.type in ('SURFACE_DEFORM', 'MESH_DEFORM'):
+        return bool(getattr(m, "is_bound", False))
+    if m.type == 'LAPLACIANDEFORM':
+        return bool(getattr(m, "is_bind", False))
+    if m.type == 'CORRECTIVE_SMOOTH':
+        return getattr(m, "rest_source", "ORCO") == 'BIND' and bool(getattr(m, "is_bind", False))
+    return False
 
 
 def _attribute_values(attr, n):
@@ -204,8 +225,14 @@ def _remove_object(o):
 
 
 def existing_lods(obj_name):
-    pattern = re.compile(re.escape(obj_name + SUFFIX) + r"\d+$")
-    return [o for o in bpy.data.objects if pattern.match(o.name) and o.get("facekeep_lod", {}).get("source") == obj_name]
+    """The LODs made of object `obj_name`, found by their link (the custom property naming
+    their source), not by their names (Blender may have cut or numbered those)."""
+    out = []
+    for o in bpy.data.objects:
+        link = o.get("facekeep_lod")
+        if link is not None and hasattr(link, "get") and link.get("source") == obj_name:
+            out.append(o)
+    return out
 
 
 def lod_collection(context, character_name):
@@ -220,13 +247,36 @@ def lod_collection(context, character_name):
     return coll
 
 
-def _landmarks(objects):
+def _landmarks(objects, centre=(0.0, 0.0, 0.0)):
+    """The detection's landmarks where the simplifier sees the character: on the rest-pose mesh
+    (each on the vertex it was found on, scene_io.landmark_anchors: a posed or moved rig has
+    them elsewhere in the world), relative to `centre`. Metrics of an older run, without
+    anchors, give their world positions as found."""
+    by_name = {o.name: o for o in objects}
+    centre = np.asarray(centre, np.float64)
     for o in objects:
         info = o.get("facekeep")
-        try:
-            return json.loads(info["metrics_json"]).get("landmarks") or {}
-        except (TypeError, KeyError, ValueError):
+        if info is None:
             continue
+        try:
+            anchors = json.loads(info.get("landmark_anchors_json") or "{}")
+            found = json.loads(info["metrics_json"]).get("landmarks") or {}
+        except (TypeError, KeyError, ValueError, AttributeError):
+            continue
+        out = {}
+        for name, mark in found.items():
+            a = anchors.get(name)
+            src = by_name.get(a.get("object")) if isinstance(a, dict) else None
+            if src is not None and 0 <= int(a.get("vertex", -1)) < len(src.data.vertices):
+                mw = np.array(src.matrix_world, np.float64)
+                local = np.array(src.data.vertices[int(a["vertex"])].co, np.float64) + np.asarray(a["offset"], float)
+                pos = mw[:3, :3] @ local + mw[:3, 3]
+            elif isinstance(mark, dict) and "position" in mark:
+                pos = np.asarray(mark["position"], np.float64)
+            else:
+                continue
+            out[name] = dict(mark, position=[float(x) for x in pos - centre])
+        return out
     return {}
 
 
@@ -239,45 +289,96 @@ def plan_lods(objects, group_name, ratios, factor=None, keep_positions=False, na
     if native is None:
         from .. import _native as native
     factor = core_lod.IMPORTANCE_FACTOR if factor is None else factor
-    parts, start, world, tris, faces = [], 0, [], [], []
+    parts, start, world, tris, faces, repeats = [], 0, [], [], [], []
     for o in objects:
         w = wedges(o.data)
         mw = np.array(o.matrix_world, np.float64)
         _check_input(o, w, mw)
-        world.append((w.positions @ mw[:3, :3].T + mw[:3, 3]).astype(np.float32))
+        world.append(w.positions.astype(np.float64) @ mw[:3, :3].T + mw[:3, 3])
         tris.append(w.triangles + start)
+        repeats.append(_repeated_polygons(o.data)[w.polygon])
         faces.append(write.group_weights(o, group_name)[w.vertex])
         parts.append((o, w, start, mw))
         start += len(w.positions)
-    positions = np.concatenate(world)
+    # relative to the character's own centre, in double precision before the float32 the
+    # simplifier takes: a character far from the origin keeps every bit of its detail
+    world64 = np.concatenate(world)
+    centre = (world64.min(axis=0) + world64.max(axis=0)) / 2 if len(world64) else np.zeros(3)
+    positions = (world64 - centre).astype(np.float32)
     triangles = np.concatenate(tris)
-    importance = core_lod.importance(positions, np.concatenate(faces), _landmarks(objects))
+    importance = core_lod.importance(positions, np.concatenate(faces), _landmarks(objects, centre))
+    # a face repeated over the same three corners (an exact copy, or one turned the other way:
+    # a double-sided card) makes every edge of it non-manifold, which stops the simplifier:
+    # the repeats are left out and said
+    distinct = _distinct_triangles(positions, triangles) & ~np.concatenate(repeats)
+    duplicates = int(len(triangles) - distinct.sum())
+    kept_input = np.flatnonzero(distinct)
     plans = []
     for ratio in ratios:
         t = time.perf_counter()
         # at least one triangle: a ratio of a tiny mesh (0.5 of one triangle) keeps it, as Decimate does
-        target = max(1, int(round(ratio * len(triangles))))
+        target = max(1, int(round(ratio * len(kept_input))))
         try:
-            res = native.simplify(positions, triangles, importance, target_triangles=target,
+            res = native.simplify(positions, triangles[kept_input], importance, target_triangles=target,
                                   importance_factor=factor, keep_positions=keep_positions)
         except ValueError as exc:  # what the checks above cannot see (e.g. a world position out of range)
             raise FaceKeepError(f"the character's meshes cannot be simplified: {exc}") from None
         seconds = time.perf_counter() - t
+        source_all = kept_input[res.source]
+        near_all = np.where(res.resample_triangle >= 0, kept_input[np.maximum(res.resample_triangle, 0)], -1)
         per_object = {}
         owner = np.searchsorted([p[2] for p in parts], res.triangles[:, 0], side="right") - 1
         for i, (o, w, s0, mw) in enumerate(parts):
             mine = owner == i
-            local = res.positions[s0:s0 + len(w.positions)].astype(np.float64)
+            local = res.positions[s0:s0 + len(w.positions)].astype(np.float64) + centre
             inv = np.linalg.inv(mw)
             local = (local @ inv[:3, :3].T + inv[:3, 3]).astype(np.float32)
             t0 = _tri_offset(parts, i)
-            near = res.resample_triangle[s0:s0 + len(w.positions)]
+            near = near_all[s0:s0 + len(w.positions)]
             resample = (np.where(near >= 0, near - t0, -1), res.resample_weights[s0:s0 + len(w.positions)])
-            per_object[o.name] = (w, res.triangles[mine] - s0, local, res.source[mine] - t0, resample)
+            per_object[o.name] = (w, res.triangles[mine] - s0, local, source_all[mine] - t0, resample)
         plans.append((ratio, per_object, {"triangles": int(len(res.triangles)), "target_triangles": target,
-                                          "input_triangles": int(len(triangles)),
+                                          "input_triangles": int(len(triangles)), "duplicate_triangles": duplicates,
                                           "error": float(res.error), "seconds": round(seconds, 4)}))
     return plans
+
+
+def _repeated_polygons(mesh):
+    """True for every face of `mesh` over the same corner positions as an earlier face, in any
+    order (a copy, or one turned the other way, whose quads may triangulate across the other
+    diagonal)."""
+    n = len(mesh.polygons)
+    out = np.zeros(n, bool)
+    if n == 0:
+        return out
+    co = np.empty(len(mesh.vertices) * 3, np.float32)
+    mesh.vertices.foreach_get("co", co)
+    _, node = np.unique(co.reshape(-1, 3), axis=0, return_inverse=True)
+    loop_vert = np.empty(len(mesh.loops), np.int64)
+    mesh.loops.foreach_get("vertex_index", loop_vert)
+    starts = np.empty(n, np.int64)
+    totals = np.empty(n, np.int64)
+    mesh.polygons.foreach_get("loop_start", starts)
+    mesh.polygons.foreach_get("loop_total", totals)
+    for k in np.unique(totals):
+        polys = np.flatnonzero(totals == k)
+        corners = np.sort(node.reshape(-1)[loop_vert[starts[polys][:, None] + np.arange(k)]], axis=1)
+        first = np.zeros(len(polys), bool)
+        first[np.unique(corners, axis=0, return_index=True)[1]] = True
+        out[polys[~first]] = True
+    return out
+
+
+def _distinct_triangles(positions, triangles):
+    """True for the first of every set of triangles over the same three positions (in any
+    order: a reversed copy is a repeat too)."""
+    if len(triangles) == 0:
+        return np.zeros(0, bool)
+    _, node = np.unique(positions, axis=0, return_inverse=True)
+    corners = np.sort(node.reshape(-1)[triangles], axis=1)
+    keep = np.zeros(len(triangles), bool)
+    keep[np.unique(corners, axis=0, return_index=True)[1]] = True
+    return keep
 
 
 def _check_input(obj, w, mw):
@@ -291,6 +392,16 @@ def _check_input(obj, w, mw):
     if not np.isfinite(mw).all() or abs(np.linalg.det(mw[:3, :3])) <= 1e-12 * max(np.abs(mw[:3, :3]).max(), 1e-300) ** 3:
         raise FaceKeepError(f"{obj.name}: its transform has a scale of 0 (or is not finite), so its LOD cannot be "
                             "placed back on it; fix or apply the scale first")
+
+
+def _evaluated_triangles(obj, depsgraph):
+    ev = obj.evaluated_get(depsgraph)
+    me = ev.to_mesh()
+    try:
+        me.calc_loop_triangles()
+        return len(me.loop_triangles)
+    finally:
+        ev.to_mesh_clear()
 
 
 def _tri_offset(parts, i):
@@ -329,9 +440,20 @@ def report_notes(report):
     for r in report["ratios"]:
         if r["triangles"] > r.get("target_triangles", r["triangles"]):
             notes.append(f"at {r['ratio']:g} the simplifier stopped at {r['triangles']} triangles of the "
-                         f"{r['target_triangles']} asked (UV seams and open borders hold the rest)")
+                         f"{r['target_triangles']} asked (UV seams, open borders and non-manifold edges hold the "
+                         "rest)")
+        if "kept" in r and r["evaluated_input_triangles"] != r["input_triangles"] and \
+                abs(r["kept"] - r["ratio"]) > 0.1 * r["ratio"]:
+            notes.append(f"at {r['ratio']:g} the LODs keep {r['kept']:g} of the triangles shown (the modifiers, "
+                         "e.g. a Subdivision, apply after the simplification)")
+        if r.get("duplicate_triangles") and r is report["ratios"][0]:
+            notes.append(f"{r['duplicate_triangles']} triangles repeat another over the same three corners (copies "
+                         "or reversed copies); they were left out of the LODs")
         if r["dropped"]:
             notes.append(f"at {r['ratio']:g} no triangles were left for {', '.join(r['dropped'])} (no LOD made)")
+    for name, mods in sorted(report.get("unbound_modifiers", {}).items()):
+        notes.append(f"{name}: {', '.join(mods)} left off its LODs (bound to the original's vertices, the bind "
+                     "would not fit a LOD; bind it again on each LOD if it is needed)")
     return notes
 
 
@@ -343,7 +465,7 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
     (objects the budget left no triangle: no LOD of them at that ratio), triangles, ...}],
     objects: [names]}. Nothing changes when it raises (bad input is checked first)."""
     ratios = tuple(ratios)
-    objects = [o for o in objects if o.type == 'MESH' and len(o.data.polygons)]
+    objects = [o for o in objects if o.type == 'MESH' and len(o.data.polygons) and "facekeep_lod" not in o]
     if not objects:
         raise FaceKeepError("no mesh with faces to make LODs of")
     plans = plan_lods(objects, group_name, ratios, factor)
@@ -355,6 +477,7 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
         root = root.parent
     coll = lod_collection(context, root.name)
     report = {"ratios": [], "objects": []}
+    unbound = {}  # object -> the bound modifiers left off its LODs
     for k, (ratio, per_object, stats) in enumerate(plans, start=1):
         made, dropped = [], []
         for o in objects:
@@ -371,6 +494,9 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
                     del lod[key]
             for m in list(lod.modifiers):
                 if m.name == write.MODIFIER_NAME:
+                    lod.modifiers.remove(m)
+                elif _bound(m):
+                    unbound.setdefault(o.name, []).append(f"{m.name} ({m.type.replace('_', ' ').title()})")
                     lod.modifiers.remove(m)
             # vertex groups: same names, same order, the kept vertices' weights
             names = [g.name for g in o.vertex_groups]
@@ -394,5 +520,15 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
             if progress:
                 progress(k, len(plans))
         report["ratios"].append({"ratio": ratio, "level": k, "objects": made, "dropped": dropped, **stats})
+    # what a viewer or an exporter draws: the triangles after the modifiers (a Subdivision
+    # multiplies the simplified base mesh's, and not in proportion), of the LODs and the original
+    context.view_layer.update()
+    dg = context.evaluated_depsgraph_get()
+    shown = sum(_evaluated_triangles(o, dg) for o in objects)
+    for r in report["ratios"]:
+        r["evaluated_triangles"] = sum(_evaluated_triangles(bpy.data.objects[n], dg) for n in r["objects"])
+        r["evaluated_input_triangles"] = shown
+        r["kept"] = round(r["evaluated_triangles"] / shown, 4) if shown else 0.0
     report["objects"] = [o.name for o in objects]
+    report["unbound_modifiers"] = {name: sorted(set(mods)) for name, mods in unbound.items()}
     return report

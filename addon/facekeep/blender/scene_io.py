@@ -169,3 +169,33 @@ def split_weights(parts, weights):
             w = w[p.to_original]
         out.append((p.obj, np.asarray(w, np.float32)))
     return out
+
+
+def landmark_anchors(parts, positions, landmarks):
+    """The landmarks (world positions as the detection saw the character: posed, deformed)
+    tied to the mesh itself: per landmark the object, its nearest original vertex and the
+    offset from it in object space. A LOD, made from the rest-pose mesh, puts them back on
+    that vertex wherever the pose or the root had moved it."""
+    pts = {k: v["position"] for k, v in (landmarks or {}).items() if isinstance(v, dict) and "position" in v}
+    if not pts or not parts:
+        return {}
+    seen = []  # (part, where each original vertex was seen: world)
+    for p in parts:
+        if p.original_count == 0:
+            continue
+        idx = p.to_original if p.to_original is not None else np.arange(p.count)
+        seen.append((p, positions[p.start + idx]))
+    out = {}
+    for name, pos in pts.items():
+        pos = np.asarray(pos, np.float64)
+        best = None
+        for p, world in seen:
+            d = np.einsum("ij,ij->i", world - pos, world - pos)
+            v = int(np.argmin(d))
+            if best is None or d[v] < best[0]:
+                best = (float(d[v]), p, v, world[v])
+        _, p, v, at = best
+        m = np.array(p.obj.matrix_world, np.float64)
+        offset = np.linalg.solve(m[:3, :3], pos - at) if abs(np.linalg.det(m[:3, :3])) > 0 else np.zeros(3)
+        out[name] = {"object": p.obj.name, "vertex": v, "offset": [float(x) for x in offset]}
+    return out

@@ -62,8 +62,11 @@ def group_weights(obj, name):
     return out
 
 
-def store_metrics(obj, result, settings, group_name):
+def store_metrics(obj, result, settings, group_name, anchors=None):
+    """The run's metrics on obj; anchors: the landmarks tied to the mesh's own vertices
+    (scene_io.landmark_anchors), which Make LODs reads in the rest pose."""
     obj["facekeep"] = {
+        "landmark_anchors_json": json.dumps(anchors or {}),
         "status": result.status,
         "confidence": float(result.metrics.confidence),
         "boxes": int(result.metrics.boxes),
