@@ -109,13 +109,17 @@ def test_task_raises_when_blender_fails_without_a_report(tmp_path):
         entry.run_task(cluster.task_spec(t))
 
 
-def test_task_timeout_kills_blender(tmp_path):
-    blender = _fake_blender(tmp_path, "sleep 30")
-    t = cluster.Task(str(tmp_path / "a.obj"), "a", str(tmp_path), "RUN", [blender], 1.0, "stop", time.time())
+def _task_fails(tmp_path, blender, timeout, match, within):
+    """run_task on a fake Blender raises `match`, within `within` seconds."""
+    t = cluster.Task(str(tmp_path / "a.obj"), "a", str(tmp_path), "RUN", [blender], timeout, "stop", time.time())
     t0 = time.time()
-    with pytest.raises(RuntimeError, match="timed out"):
+    with pytest.raises(RuntimeError, match=match):
         entry.run_task(cluster.task_spec(t))
-    assert time.time() - t0 < 10
+    assert time.time() - t0 < within
+
+
+def test_task_timeout_kills_blender(tmp_path):
+    _task_fails(tmp_path, _fake_blender(tmp_path, "sleep 30"), 1.0, "timed out", 10)
 
 
 def test_task_returns_the_report_of_its_run(tmp_path):
@@ -206,13 +210,9 @@ def test_a_blender_that_writes_megabytes_to_stderr_is_not_blocked(tmp_path):
     _, err = p.communicate(timeout=120)
     assert p.returncode == 0, err
     assert _summary(out)["counts"]["ok"] == 1
-    blender = _python_blender(tmp_path / "x" if (tmp_path / "x").mkdir() is None else tmp_path,
-                              noisy + "print('facekeep: the last word', file=sys.stderr); sys.exit(3)")
-    t = cluster.Task(str(tmp_path / "a.obj"), "a", str(tmp_path), "RUN", [blender], 60, "stop", time.time())
-    t0 = time.time()
-    with pytest.raises(RuntimeError, match="exited \\(3\\): facekeep: the last word"):
-        entry.run_task(cluster.task_spec(t))
-    assert time.time() - t0 < 30
+    (tmp_path / "x").mkdir()
+    blender = _python_blender(tmp_path / "x", noisy + "print('facekeep: the last word', file=sys.stderr); sys.exit(3)")
+    _task_fails(tmp_path, blender, 60, "exited \\(3\\): facekeep: the last word", 30)
 
 
 def test_a_hung_worker_is_given_up_and_the_run_ends(tmp_path):

@@ -14,6 +14,8 @@ def listing(d):
 
 
 def test_atomic_write_failure_leaves_nothing_and_keeps_the_old_file(tmp_path):
+    """"Whole files or none": a writer that fails leaves neither its half-written file nor
+    Blender's NAME@, and the file it was to replace stays as it was."""
     target = tmp_path / "a.json"
     files.write_json(target, {"v": 1})
     with pytest.raises(RuntimeError):
@@ -35,6 +37,8 @@ def test_atomic_write_needs_a_written_file(tmp_path):
 
 
 def test_atomic_write_refuses_an_input_also_through_links(tmp_path):
+    """"Inputs are only read": a target that is an input, also through a hard or a symbolic
+    link, is refused and the input keeps its bytes."""
     src = tmp_path / "char.blend"
     src.write_bytes(b"BLENDER original")
     hard = tmp_path / "hard.blend"
@@ -275,3 +279,36 @@ def test_the_ledger_is_read_incrementally(tmp_path):
     assert set(out.written()) == {"a.json", "b.json"}
     os.remove(tmp_path / files.STATE_DIR / "written")
     assert out.written() == {}
+
+
+def test_workers_start_only_while_their_measured_memory_fits():
+    """--jobs assumes no fixed size per worker once workers were measured: with workers that
+    need 3 GiB, another starts only when the memory free now covers it and what the running
+    ones may still grow by (else the kernel kills one); a run with none running may always
+    start one."""
+    gib = 1 << 30
+    assert batch.fits(1 * gib, 8 * gib, [0.5 * gib] * 3)           # the default guess: 1 GiB each
+    # 4 GiB free now; the two running (at 2 and 1 GiB) may still take 1 + 2 of them
+    assert not batch.fits(3 * gib, 4 * gib, [2 * gib, 1 * gib])
+    assert batch.fits(3 * gib, 6 * gib, [2 * gib, 1 * gib])
+    w = batch._Workers("blender", "cli", "/tmp", {})
+    assert w.need() == batch.WORKER_MEMORY and w.may_start(available=0)  # none running
+    w.peak = 3 * gib
+    w.running = [(type("P", (), {"pid": os.getpid()})(), [])]
+    assert w.need([2 * gib]) == 3 * gib and w.need([4 * gib]) == 4 * gib
+    assert not w.may_start(available=2 * gib) and w.may_start(available=64 * gib)
+
+
+def test_a_worker_s_peak_memory_is_measured(tmp_path):
+    """The coordinator reaps its workers itself (wait4) to read their peak memory."""
+    import subprocess
+    import sys
+    w = batch._Workers("blender", "cli", str(tmp_path), {})
+    proc = subprocess.Popen([sys.executable, "-c", "b = bytearray(200 << 20); b[::4096] = b'x' * len(b[::4096])"])
+    w.running = [(proc, ["item"])]
+    for _ in range(200):
+        done = w.finished()
+        if done:
+            break
+        __import__("time").sleep(0.05)
+    assert done and done[0][0].returncode == 0 and w.peak >= 200 << 20 and not w.running

@@ -8,6 +8,7 @@ are only ever read: a target that is an input is refused.
 """
 import contextlib
 import ctypes
+import dataclasses
 import gc
 import json
 import os
@@ -24,7 +25,7 @@ from ..core import batch as core_batch
 from ..core import files
 from ..core.errors import FaceKeepError
 from ..core.settings import UP_AXES, Settings
-from . import compat, export, lod, write
+from . import compat, export, lod, scene_io, write
 from .compat import fix_numpy_bool
 from .job import DetectJob
 
@@ -80,18 +81,55 @@ def import_input(path, tmp):
 
 
 def character(names):
+    """The groups of objects to try as the character, in order, and {name: why not} for the
+    meshes left out. Named objects are the character as they are; otherwise the file's meshes
+    without the LODs of an earlier run (a file FaceKeep wrote, run again) go through
+    scene_io.character_groups."""
     scene_objs = bpy.context.view_layer.objects
     if names:
         missing = [n for n in names if n not in scene_objs]
         if missing:
             raise FaceKeepError(f"no object named {', '.join(missing)} in the file")
-        objs = [scene_objs[n] for n in names]
-    else:  # the LODs of an earlier run (a file FaceKeep wrote, run again) are not the character
-        objs = [o for o in scene_objs if o.type == 'MESH' and "facekeep_lod" not in o]
-    objs = [o for o in objs if o.type == 'MESH']
+        objs = [o for o in (scene_objs[n] for n in names) if o.type == 'MESH']
+        if not objs:
+            raise FaceKeepError("the file holds no mesh object")
+        return [objs], {}
+    objs = [o for o in scene_objs if o.type == 'MESH' and "facekeep_lod" not in o]
     if not objs:
         raise FaceKeepError("the file holds no mesh object")
-    return objs
+    groups, left_out = scene_io.character_groups(objs)
+    if not groups:
+        raise FaceKeepError("the file holds no mesh with faces")
+    return groups, left_out
+
+
+def _names(names, most=5):
+    return ", ".join(names[:most]) + (f" and {len(names) - most} more" if len(names) > most else "")
+
+
+def detect_character(groups, settings):
+    """(objects, result, groups screened) of the group taken as the character. One group: the
+    full detection. Several (a character and props apart from it): each is screened first
+    with the first geosphere level and no close-ups, in the order given (lightest first), and
+    the full detection runs on the first one the screen finds a face on, else on the largest;
+    the screens leave no trace on the objects."""
+    if len(groups) == 1:
+        return groups[0], DetectJob(bpy.context, settings, objects=groups[0]).run(report=lambda m: None), 1
+    quick = dataclasses.replace(settings, max_level=0, refine=False)
+    chosen = max(groups, key=lambda g: sum(len(o.data.polygons) for o in g))
+    for g in groups:
+        det = DetectJob(bpy.context, quick, objects=g)
+        det.start()
+        try:
+            while det.step() is not None:
+                pass
+        finally:
+            det.abort()  # (nothing written: the screen only looks)
+        screened = det.detection.result
+        if screened is not None and screened.status == "ok":
+            chosen = g
+            break
+    return chosen, DetectJob(bpy.context, settings, objects=chosen).run(report=lambda m: None), groups.index(g) + 1
 
 
 def _save_blend(path, atomic):
@@ -114,9 +152,13 @@ def process(path, name, job, settings, out):
             import_input(path, tmp)
             bpy.context.preferences.filepaths.save_version = 0
             load_seconds = time.perf_counter() - t
-            objs = character(job["objects"])
-            det = DetectJob(bpy.context, settings, objects=objs)
-            result = det.run(report=lambda m: None)
+            groups, left_out = character(job["objects"])
+            objs, result, tried = detect_character(groups, settings)
+            for g in groups:
+                if g is not objs:
+                    for o in g:
+                        left_out[o.name] = ("apart from the character (screened: no face)"
+                                            if groups.index(g) < tried else "apart from the character")
             timings = dict(result.timings, load=round(load_seconds, 4))
             startup = core_batch.take_startup()
             if startup is not None:  # this process's Blender start-up, before the script ran
@@ -160,12 +202,15 @@ def process(path, name, job, settings, out):
         per_object.append({"name": o.name, "vertices": len(w), "face_vertices": int((w >= 0.5).sum())})
     m = result.metrics
     timings["total"] = round(time.perf_counter() - t0, 4)
-    message = "; ".join([result.message] + (lods["notes"] if lods else []))
+    message = "; ".join([result.message] + (lods["notes"] if lods else []) +
+                        ([f"taken as the character: {_names([o.name for o in objs])} (left out: "
+                          f"{_names(sorted(left_out))}; the report says why)"] if left_out else []))
     return {"input": os.path.abspath(path), "name": name, "status": result.status, "message": message,
             "objects": per_object, "views": m.views, "renders": m.renders, "boxes": m.boxes,
             "confidence": m.confidence, "biased_max_score": m.biased_max_score, "metrics": m.to_dict(),
             "seconds": timings, "settings": settings.to_dict(), "outputs": outputs, "lods": lods,
-            "input_identity": source, "options": {k: job[k] for k in core_batch.OUTPUT_OPTIONS}}
+            "input_identity": source, "options": {k: job[k] for k in core_batch.OUTPUT_OPTIONS},
+            "character": {"objects": [o.name for o in objs], "left_out": left_out, "groups_screened": tried}}
 
 
 def _die_with(parent_pid):

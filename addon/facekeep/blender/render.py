@@ -19,6 +19,7 @@ from ..core.errors import FaceKeepError
 from ..core.images import read_bmp
 from ..core.pipeline import RenderedView, robust_box
 from . import compat
+from .scene_io import world_scale
 
 # A flat, dark world: the detector searches only the part of an image that differs from a flat
 # background (native/src/detector.cpp), and a dark one keeps the silhouette's contrast.
@@ -151,6 +152,16 @@ def unused_alpha_images(objects):
     return [img for img in unused - used if img.alpha_mode != "NONE" and img.depth in (16, 32, 64, 128)]
 
 
+def scales(objects):
+    """'Body scaled 1e-30, ...': the objects' world scales, for a message about the size."""
+    out = []
+    for o in objects:
+        if o.type != 'MESH':
+            continue
+        out.append(f"'{o.name}' scaled {world_scale(o):.3g}")
+    return ", ".join(out[:4]) + (", ..." if len(out) > 4 else "")
+
+
 class BlenderRenderer:
     """bake=True shows frozen copies of the evaluated meshes: a render then never
     re-evaluates the modifier stacks (a Subdivision Surface at level 3 on a 14k-vertex
@@ -168,7 +179,15 @@ class BlenderRenderer:
         self.points = pts[::step]
         lo, hi = pts.min(0), pts.max(0)
         self.centre = (lo + hi) / 2
-        self.radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-6)
+        radius = float(np.linalg.norm(hi - lo)) / 2
+        # the cameras clip at 0.01 radius (_place_camera): below Blender's own smallest clip
+        # distance a character renders as nothing, a silent "no face"
+        smallest = bpy.types.Camera.bl_rna.properties["clip_start"].hard_min
+        if 0.01 * radius < smallest:
+            raise FaceKeepError(f"the character is {2 * radius:.3g} units across ({scales(objects)}): too small "
+                                f"for Blender's cameras, which clip nearer than {smallest:g}; scale it up "
+                                "(and apply the scale) before detecting")
+        self.radius = max(radius, 1e-6)
         self.temp_dir = temp_dir or tempfile.gettempdir()
         self.created = []           # (collection, datablock) to remove, newest last
         self.scene = None

@@ -7,6 +7,7 @@ import numpy as np
 from ..core.errors import FaceKeepError
 
 RENDERABLE = {'MESH', 'CURVE', 'SURFACE', 'FONT', 'META'}
+WORLD_LIMIT = 1e17  # the largest coordinate the native core takes (native/src/check.h)
 
 
 @dataclasses.dataclass
@@ -18,6 +19,13 @@ class Part:
     count: int                    # evaluated vertices
     original_count: int
     to_original: np.ndarray = None  # (original_count,) evaluated index per original vertex; None = identity
+
+
+def world_scale(obj):
+    """The largest scale of obj's world matrix (in float64: mathutils' own to_scale overflows
+    past 1e19 and underflows below 1e-19)."""
+    m = np.array(obj.matrix_world, np.float64)[:3, :3]
+    return float(np.linalg.norm(m, axis=0).max())
 
 
 def character_objects(context, scope="ACTIVE_CHILDREN", names=None):
@@ -121,9 +129,20 @@ def read_character(context, objects):
     if len(triangles) == 0:
         raise FaceKeepError("the character's meshes have no faces (only loose vertices or edges)")
     if not np.isfinite(positions).all():
-        bad = parts[[i for i, p in enumerate(parts)
-                     if not np.isfinite(positions[p.start:p.start + p.count]).all()][0]].obj.name
-        raise FaceKeepError(f"'{bad}' has vertices with NaN or infinite coordinates")
+        bad = [p for p in parts if not np.isfinite(positions[p.start:p.start + p.count]).all()][0].obj
+        if np.isfinite(np.array([v.co[:] for v in bad.data.vertices[:1000]])).all():
+            raise FaceKeepError(f"'{bad.name}' is scaled {world_scale(bad):.3g}: its vertices "
+                                "in the world are too large for a number (infinite); apply a smaller scale")
+        raise FaceKeepError(f"'{bad.name}' has vertices with NaN or infinite coordinates")
+    # an object most of which lies beyond what the core takes (a stray vertex out there is an
+    # outlier the detection leaves out, and says so)
+    reach = [(p, float(np.median(np.abs(positions[p.start:p.start + p.count]).max(axis=1)))) for p in parts if p.count]
+    big = [(p, r) for p, r in reach if r > WORLD_LIMIT]
+    if big:
+        o, r = big[0][0].obj, big[0][1]
+        raise FaceKeepError(f"'{o.name}' (scaled {world_scale(o):.3g}) lies {r:.3g} units from the origin, beyond "
+                            f"the {WORLD_LIMIT:.0e} FaceKeep's core takes; apply a smaller scale or move it nearer "
+                            "the origin")
     return parts, positions, triangles
 
 
@@ -199,3 +218,68 @@ def landmark_anchors(parts, positions, landmarks):
         offset = np.linalg.solve(m[:3, :3], pos - at) if abs(np.linalg.det(m[:3, :3])) > 0 else np.zeros(3)
         out[name] = {"object": p.obj.name, "vertex": v, "offset": [float(x) for x in offset]}
     return out
+
+
+def _deformed_by_armature(o):
+    if any(m.type == 'ARMATURE' and m.object is not None for m in o.modifiers):
+        return True
+    p = o
+    while p.parent is not None:  # parented to an armature (or to one of its bones)
+        if p.parent.type == 'ARMATURE':
+            return True
+        p = p.parent
+    return False
+
+
+def _world_box(o):
+    m = np.array(o.matrix_world, np.float64)
+    c = np.array([v[:] for v in o.bound_box], np.float64) @ m[:3, :3].T + m[:3, 3]
+    return c.min(axis=0), c.max(axis=0)
+
+
+def character_groups(objects):
+    """The candidates for the character among a file's mesh objects, when nobody said which:
+    ([group of objects, ...] to try in order, {object name: why it is not the character}).
+
+    A mesh without faces (loose points) is never the character. When meshes are rigged (an
+    Armature modifier or an armature above them), the rigged ones are the character and the
+    rest are props. Otherwise the meshes fall into groups that touch in space (their boxes
+    meet: a body, its head, eyes, hair and clothes do; a prop standing apart does not), lightest
+    first (by faces): one dense prop can no longer make the character a small part of every
+    view."""
+    left_out, meshes = {}, []
+    for o in objects:
+        if o.type != 'MESH':
+            continue
+        if len(o.data.polygons) == 0:
+            left_out[o.name] = "no faces (loose points or edges only)"
+        else:
+            meshes.append(o)
+    if not meshes:
+        return [], left_out
+    rigged = [o for o in meshes if _deformed_by_armature(o)]
+    if rigged:
+        for o in meshes:
+            if o not in rigged:
+                left_out[o.name] = "not rigged, while the character is (a prop)"
+        return [rigged], left_out
+    boxes = [_world_box(o) for o in meshes]
+    parent = list(range(len(meshes)))
+
+    def root(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+    for i in range(len(meshes)):
+        for j in range(i + 1, len(meshes)):
+            (a0, a1), (b0, b1) = boxes[i], boxes[j]
+            if np.all(a0 <= b1) and np.all(b0 <= a1):
+                parent[root(i)] = root(j)
+    groups = {}
+    for i, o in enumerate(meshes):
+        groups.setdefault(root(i), []).append(o)
+    # the lightest first: a render costs about its triangles, so the props screened before the
+    # character (batch.detect_character) cost no more than it each, however dense the rest is
+    ordered = sorted(groups.values(), key=lambda g: sum(len(o.data.polygons) for o in g))
+    return ordered, left_out

@@ -216,9 +216,10 @@ def parse(argv):
 # -- what a run writes, and under which names ---------------------------------------------
 
 SUMMARY = "summary.json"
-# Memory one worker Blender needs at its peak: 0.50 GB maximum RSS on the victim and the
-# MakeHuman body (GNU time -v, default settings), 2.2 GB on a 1M-vertex body; --jobs is capped
-# so that workers of twice the samples' peak fit in the memory available.
+# Memory one worker Blender is taken to need before any worker of the run has ended (twice
+# the samples' peak, 0.5 GB); from then on the largest peak a worker had (its wait4 maximum
+# RSS) decides whether another one may start (_Workers.may_start): inputs of millions of
+# triangles need several GB each.
 WORKER_MEMORY = 1 << 30
 STOP_GRACE_SECONDS = 10  # how long stopped workers get before they are killed
 
@@ -360,6 +361,25 @@ def worker_slots(requested, n_inputs, cpus=None, mem_available=None):
     return max(1, min(requested, n_inputs, cpus, by_memory))
 
 
+def fits(need, available, running_rss):
+    """Whether a worker that needs `need` bytes fits in `available` (MemAvailable now) while the
+    running workers, now at `running_rss` bytes each, may still grow to `need` each."""
+    growth = sum(max(0, need - rss) for rss in running_rss)
+    return available - growth >= need
+
+
+def _rss(pid):
+    """Resident memory of process `pid` in bytes (0 when it cannot be read)."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return 0
+
+
 def _mem_available():
     try:
         with open("/proc/meminfo") as f:
@@ -389,6 +409,7 @@ class _Workers:
         self.blender, self.cli, self.job_dir, self.job = blender, cli, job_dir, job
         self.running = []  # (process, items)
         self.count = 0
+        self.peak = 0      # the largest peak RSS of a worker that ended (bytes)
 
     def start(self, items):
         import subprocess  # (here: a single input runs without workers, and the import took 2 ms of it)
@@ -403,10 +424,40 @@ class _Workers:
         self.running.append((proc, items))
 
     def finished(self):
-        done = [(p, items) for p, items in self.running if p.poll() is not None]
-        for entry in done:
+        """The workers that ended, reaped here with their peak memory (wait4's maximum RSS),
+        the largest of which is what the next worker is expected to need."""
+        done = []
+        for entry in list(self.running):
+            proc = entry[0]
+            try:
+                pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+            except ChildProcessError:  # reaped elsewhere already
+                pid, status, usage = proc.pid, None, None
+            if pid == 0:
+                continue
+            if status is not None:
+                proc.returncode = os.waitstatus_to_exitcode(status)
+                self.peak = max(self.peak, usage.ru_maxrss * 1024)  # (Linux: KiB)
+            elif proc.poll() is None:
+                continue
             self.running.remove(entry)
+            done.append(entry)
         return done
+
+    def need(self, running_rss=()):
+        """Memory one worker is expected to need: the most any worker of this run has held (the
+        peak of those that ended, the resident memory of those running), at least WORKER_MEMORY."""
+        return max([WORKER_MEMORY, self.peak, *running_rss])
+
+    def may_start(self, available=None):
+        """Whether one more worker fits (always, when none runs)."""
+        if not self.running:
+            return True
+        available = _mem_available() if available is None else available
+        if available is None:
+            return True
+        rss = [_rss(p.pid) for p, _ in self.running]
+        return fits(self.need(rss), available, rss)
 
     def stop(self):
         """TERM every worker's group, KILL what is left after STOP_GRACE_SECONDS."""
@@ -519,6 +570,7 @@ def _run(args, blender, cli, log, t0, out, inputs, summary_path, inline=None):
                joined=out.joined)
     with tempfile.TemporaryDirectory(prefix="facekeep-run-") as job_dir, _stop_signals(flag):
         workers = _Workers(blender, cli, job_dir, job)
+        waiting = False
         in_process = inline is not None and len(pending) == 1
         if in_process:
             item = pending.pop()
@@ -528,6 +580,13 @@ def _run(args, blender, cli, log, t0, out, inputs, summary_path, inline=None):
             jobs = 0
         while (pending or workers.running) and not flag["signal"]:
             while pending and len(workers.running) < jobs:
+                if not workers.may_start():  # what the workers measured does not leave room for one more
+                    if not waiting:
+                        log(f"[facekeep] {len(workers.running)} worker(s) running: the next waits for memory "
+                            f"(a worker has needed {workers.need() / 2**30:.1f} GiB)")
+                    waiting = True
+                    break
+                waiting = False
                 batch, pending = pending[:chunk], pending[chunk:]
                 workers.start(batch)
             time.sleep(0.2)

@@ -163,13 +163,18 @@ VIEWS_AT_ONCE = 2
 OCCLUDER_REACH = 100.0
 
 
-def robust_box(positions):
-    """(lo, hi, outlier mask) of (V, 3) points; lo..hi holds every point that is not an outlier."""
+def robust_box(positions, counted=None):
+    """(lo, hi, outlier mask) of (V, 3) points; lo..hi holds every counted point that is not an
+    outlier. counted: the points the percentiles are taken over (None: all), e.g. the vertices
+    of faces, so that loose points, however many, neither set the box nor push the surface out
+    of it (they are not drawn; the mask marks the ones outside the box as outliers too)."""
     p = np.asarray(positions, np.float64)
-    lo, hi = np.percentile(p, [OUTLIER_PERCENTILE, 100 - OUTLIER_PERCENTILE], axis=0)
+    base = p if counted is None or not np.any(counted) else p[counted]
+    lo, hi = np.percentile(base, [OUTLIER_PERCENTILE, 100 - OUTLIER_PERCENTILE], axis=0)
     size = float(np.max(hi - lo))
     far = ((p < lo - size) | (p > hi + size)).any(axis=1)
-    inner = p[~far]
+    keep = ~far if counted is None or not np.any(counted) else (~far & counted)
+    inner = p[keep]
     return inner.min(0), inner.max(0), far
 
 
@@ -292,9 +297,11 @@ class Detection:
         if not np.isfinite(positions).all():
             raise FaceKeepError("the character has vertices with non-finite (NaN or infinite) coordinates")
         # stray vertices far from the model: frame, weld and measure on the rest
-        lo, hi, far = robust_box(positions)
+        on_faces = np.zeros(len(positions), bool)
+        on_faces[np.asarray(triangles, np.int64).ravel().clip(0, len(positions) - 1)] = True
+        lo, hi, far = robust_box(positions, on_faces)
         self.outliers = far
-        self.frame_points = positions[~far]
+        self.frame_points = positions[~far & on_faces]
         self.warnings = []
         if far.any():
             worst = positions[far][np.argmax(np.abs(positions[far]).max(axis=1))]
