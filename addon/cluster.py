@@ -16,6 +16,7 @@ failed or the run was stopped or could not start, 2 for a usage error.
 """
 import argparse
 import contextlib
+import dataclasses
 import json
 import os
 import signal
@@ -51,7 +52,9 @@ def run_task(spec):
     The Blender process dies with the worker process (PR_SET_PDEATHSIG) and is killed on the
     per-file timeout or when the client stops the run (a Dask Event polled here). Raises
     RuntimeError when Blender fails without a report of this run (the client's retry runs it
-    again, elsewhere when Dask chooses)."""
+    again, elsewhere when Dask chooses). The report is read as plain JSON (run_id and status
+    only) and returned as such: the workers have no FaceKeep; the client reads it as a
+    core.formats.Report."""
     started = time.time()
     worker = stop = None
     try:
@@ -260,19 +263,20 @@ def _watch(client, futures, timeout, on_result, on_error, distributed):
 
 
 def _run(own, args, rest, t0, run_id, inputs, settings, out, summary_path, distributed, batch, cluster):
+    from facekeep.core.formats import Report
     items = batch.plan(inputs, list(args.inputs), out, args.export)
     results, failed = {}, {}  # input -> report of this run / input -> why it has none
     for item in items:
         if item.conflict:
             results[item.input] = cluster.write_error_report(out, item, f"refused: {item.conflict}")
-            log(f"[facekeep] error   {os.path.basename(item.input)}: {results[item.input]['message']}")
+            log(f"[facekeep] error   {os.path.basename(item.input)}: {results[item.input].message}")
     todo = [i for i in items if not i.conflict]
     if own.resume:
         options = batch.output_options(args, settings)
         skipped = [i for i in todo if cluster.is_done(i, options)]
         for i in skipped:
             rep = batch.read_report(i.report)
-            results[i.input] = dict(rep, skipped=True)
+            results[i.input] = dataclasses.replace(rep, skipped=True)
         todo = [i for i in todo if i not in skipped]
         log(f"[facekeep] --resume: {len(skipped)} input(s) already done, {len(todo)} to do")
 
@@ -323,11 +327,11 @@ def _run(own, args, rest, t0, run_id, inputs, settings, out, summary_path, distr
             else:
                 log(line)
 
-        def on_result(fut, rep):
+        def on_result(fut, raw):
             item = futures[fut]
-            results[item.input] = rep
-            log(f"{cr}[facekeep] {rep.get('status'):<7} {os.path.basename(item.input)} on {rep.get('worker')} "
-                f"({rep.get('task_seconds', 0):.1f} s, waited {rep.get('waited_seconds', 0):.1f} s)")
+            rep = results[item.input] = Report.from_dict(raw)  # (the task returns plain JSON: see run_task)
+            log(f"{cr}[facekeep] {rep.status:<7} {os.path.basename(item.input)} on {rep.worker} "
+                f"({rep.task_seconds or 0:.1f} s, waited {rep.waited_seconds or 0:.1f} s)")
             count()
 
         def on_error(fut, message):
@@ -361,29 +365,25 @@ def _run(own, args, rest, t0, run_id, inputs, settings, out, summary_path, distr
     for item in items:
         rep = results.get(item.input)
         on_disk = batch.read_report(item.report, run_id) if not item.conflict else None
-        if on_disk is not None and (rep is None or rep.get("status") != on_disk.get("status")):
-            rep = dict(on_disk, **{k: v for k, v in (rep or {}).items() if k in ("worker", "waited_seconds",
-                                                                                 "task_seconds")})
+        if on_disk is not None and (rep is None or rep.status != on_disk.status):
+            rep = on_disk if rep is None else dataclasses.replace(
+                on_disk, worker=rep.worker, waited_seconds=rep.waited_seconds, task_seconds=rep.task_seconds)
         if rep is None:
             if item.input in failed:
                 rep = cluster.write_error_report(out, item, failed[item.input])
             elif lost is not None:
                 rep = cluster.write_error_report(out, item, f"not finished: the scheduler was lost ({lost})")
             elif interrupted:
-                rep = {"status": "interrupted", "message": "not processed: the run was stopped"}
+                rep = Report(status="interrupted", message="not processed: the run was stopped")
             else:
-                rep = {"status": "error", "message": "no report was written by this run"}
+                rep = batch.error_report(item, "no report was written by this run", run_id)
         entries.append(cluster.entry(item, rep))
     summary = cluster.summary(run_id, inputs, entries, time.time() - t0, interrupted, settings.to_dict(),
                               own.scheduler or "local", workers, signal_name=_stopped_by["signal"] if interrupted
                               else None, scheduler_lost=lost)
-    out.write_json(summary_path, summary)
-    c = summary["counts"]
-    log(f"[facekeep] {c['ok']} ok, {c['no_face']} no face, {c['error']} failed"
-        + (f", {c['interrupted']} not processed (stopped)" if interrupted else "")
-        + (f" ({summary['skipped']} skipped by --resume)" if summary["skipped"] else "")
-        + f" of {len(inputs)} in {summary['seconds']} s; summary: {summary_path}")
-    return 1 if c["error"] or interrupted or lost else 0
+    out.write_json(summary_path, summary.to_dict())
+    log(batch.summary_line(summary, summary_path))
+    return summary.exit_status
 
 
 def _close(client, local):

@@ -294,8 +294,8 @@ def test_hostile_meshes_are_clear_errors_or_lods():
     one = bpy.data.objects.new("One", me)
     bpy.context.collection.objects.link(one)
     report = lod.make_lods(bpy.context, [one], (0.5,), "FaceKeep")
-    fkt.check(report["ratios"][0]["objects"] == ["One_LOD1"] and len(bpy.data.objects["One_LOD1"].data.polygons) == 1,
-              f"one triangle at 0.5: {report['ratios']}")
+    fkt.check(report.ratios[0].objects == ["One_LOD1"] and len(bpy.data.objects["One_LOD1"].data.polygons) == 1,
+              f"one triangle at 0.5: {report.ratios}")
     bpy.ops.mesh.primitive_uv_sphere_add(segments=64, ring_count=32)
     body = bpy.context.active_object
     body.name = "Body"
@@ -303,9 +303,9 @@ def test_hostile_meshes_are_clear_errors_or_lods():
     card = bpy.context.active_object
     card.name = "Card"
     report = lod.make_lods(bpy.context, [body, card], (0.5, 0.02), "FaceKeep")
-    r1, r2 = report["ratios"]
-    fkt.check(r1["objects"] == ["Body_LOD1", "Card_LOD1"] and r1["dropped"] == [], f"at 0.5: {r1}")
-    fkt.check(r2["objects"] == ["Body_LOD2"] and r2["dropped"] == ["Card"], f"at 0.02: {r2}")
+    r1, r2 = report.ratios
+    fkt.check(r1.objects == ["Body_LOD1", "Card_LOD1"] and r1.dropped == [], f"at 0.5: {r1}")
+    fkt.check(r2.objects == ["Body_LOD2"] and r2.dropped == ["Card"], f"at 0.02: {r2}")
     notes = lod.report_notes(report)
     fkt.check(any("no triangles were left for Card" in n for n in notes), f"the dropped card is a note: {notes}")
 
@@ -324,12 +324,12 @@ def test_a_ratio_the_seams_do_not_allow_is_said():
         for k, li in enumerate(poly.loop_indices):
             uv[li].uv = (poly.index + (k in (1, 2)) * 0.5, (k in (2, 3)) * 0.5)
     report = lod.make_lods(bpy.context, [grid], (0.1,), "FaceKeep")
-    r = report["ratios"][0]
-    fkt.check(r["target_triangles"] == round(0.1 * r["input_triangles"]) and r["triangles"] > r["target_triangles"],
-              f"stopped above the target: {r['triangles']} of {r['target_triangles']}")
+    r = report.ratios[0]
+    fkt.check(r.target_triangles == round(0.1 * r.input_triangles) and r.triangles > r.target_triangles,
+              f"stopped above the target: {r.triangles} of {r.target_triangles}")
     notes = lod.report_notes(report)
-    fkt.check(any("stopped at" in n and str(r["target_triangles"]) in n for n in notes), f"said: {notes}")
-    fkt.check(r["objects"] == ["Tiles_LOD1"], f"the LOD is made: {r['objects']}")
+    fkt.check(any("stopped at" in n and str(r.target_triangles) in n for n in notes), f"said: {notes}")
+    fkt.check(r.objects == ["Tiles_LOD1"], f"the LOD is made: {r.objects}")
 
 
 def test_batch_flag():

@@ -92,7 +92,7 @@ def test_a_posed_moved_rig_keeps_its_face_core():
         (core_lod.core_weights(pos, {k: {"position": v} for k, v in want.items()}) >= 1).sum())) <= 3,
         f"the eyes-nose-mouth core is there ({int((core >= 1).sum())} vertices)")
     report = lod.make_lods(bpy.context, meshes, (0.25,), "FaceKeep")
-    fkt.check(report["ratios"][0]["objects"], "LODs of the posed character are made")
+    fkt.check(report.ratios[0].objects, "LODs of the posed character are made")
 
 
 def test_detect_lods_on_its_own_output():
@@ -156,7 +156,7 @@ def test_long_object_names():
     fkt.check(o.name == long, f"the test's name is kept by Blender ({len(o.name)})")
     for run in range(2):
         report = lod.make_lods(bpy.context, [o], (0.5, 0.25), "FaceKeep")
-        made = report["ratios"][0]["objects"] + report["ratios"][1]["objects"]
+        made = report.ratios[0].objects + report.ratios[1].objects
         lods = sorted(x.name for x in bpy.data.objects if "facekeep_lod" in x)
         fkt.check(len(lods) == 2 and all(len(n.encode()) <= 63 and "." not in n for n in lods) and
                   sorted(made) == lods and all(n.endswith(("_LOD1", "_LOD2")) for n in lods),
@@ -181,9 +181,9 @@ def test_duplicate_faces():
         o.data = dup
         distinct = sum(len(f) - 2 for f in faces)
         report = lod.make_lods(bpy.context, [o], (0.5,), "FaceKeep")
-        r = report["ratios"][0]
-        fkt.check(r["triangles"] <= 0.55 * distinct, f"{label} copies: {r['triangles']} of {distinct} distinct kept")
-        fkt.check(r["duplicate_triangles"] == distinct and any("repeat" in n for n in lod.report_notes(report)),
+        r = report.ratios[0]
+        fkt.check(r.triangles <= 0.55 * distinct, f"{label} copies: {r.triangles} of {distinct} distinct kept")
+        fkt.check(r.duplicate_triangles == distinct and any("repeat" in n for n in report.notes),
                   f"{label} copies are said ({lod.report_notes(report)})")
 
 
@@ -222,9 +222,9 @@ def test_a_subdivision_reports_what_is_kept():
         n = len(me.loop_triangles)
         obj.evaluated_get(dg).to_mesh_clear()
         return n
-    for r in report["ratios"]:
-        real = shown(bpy.data.objects[r["objects"][0]]) / shown(o)
-        fkt.check(abs(r["kept"] - real) < 1e-3, f"at {r['ratio']}: reported {r['kept']}, shown {real:.4f}")
+    for r in report.ratios:
+        real = shown(bpy.data.objects[r.objects[0]]) / shown(o)
+        fkt.check(abs(r.kept - real) < 1e-3, f"at {r.ratio}: reported {r.kept}, shown {real:.4f}")
 
 
 fkt.run_tests(globals())

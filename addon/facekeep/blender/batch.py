@@ -24,6 +24,7 @@ import bpy
 from ..core import batch as core_batch
 from ..core import files
 from ..core.errors import FaceKeepError
+from ..core.formats import Character, Job, ObjectCount, Report
 from ..core.settings import UP_AXES, Settings
 from . import compat, export, lod, scene_io, write
 from .compat import fix_numpy_bool
@@ -152,7 +153,7 @@ def process(path, name, job, settings, out):
             import_input(path, tmp)
             bpy.context.preferences.filepaths.save_version = 0
             load_seconds = time.perf_counter() - t
-            groups, left_out = character(job["objects"])
+            groups, left_out = character(job.objects)
             objs, result, tried = detect_character(groups, settings)
             for g in groups:
                 if g is not objs:
@@ -163,25 +164,24 @@ def process(path, name, job, settings, out):
             startup = core_batch.take_startup()
             if startup is not None:  # this process's Blender start-up, before the script ran
                 timings["blender_startup"] = startup
-            if job["decimate"] is not None:
+            if job.decimate is not None:
                 t = time.perf_counter()
                 height = write.model_height(objs, UP_AXES[result.metrics.up_axis])
                 for o in objs:
                     if len(o.data.polygons):  # as the operator: a part without faces has nothing to decimate
-                        write.add_decimate(o, settings.group_name, job["decimate"], height)
+                        write.add_decimate(o, settings.group_name, job.decimate, height)
                 timings["decimate"] = round(time.perf_counter() - t, 4)
             lods, lod_objects = None, []
-            if job.get("lods"):
+            if job.lods:
                 t = time.perf_counter()
-                lods = lod.make_lods(bpy.context, objs, job["lods"], settings.group_name)
-                lods["notes"] = lod.report_notes(lods)  # (also in the message below)
-                lod_objects = [bpy.data.objects[n] for r in lods["ratios"] for n in r["objects"]]
+                lods = lod.make_lods(bpy.context, objs, job.lods, settings.group_name)
+                lod_objects = [bpy.data.objects[n] for r in lods.ratios for n in r.objects]
                 timings["lods"] = round(time.perf_counter() - t, 4)
             t = time.perf_counter()
             blend = out.target(name + ".blend")
             _save_blend(blend, out.atomic)
             outputs.append(blend)
-            for fmt in job["export"]:
+            for fmt in job.export:
                 if fmt == "weights":
                     target = out.target(name + ".weights")
                     write.write_weights_file(target, [(o.name, write.group_weights(o, settings.group_name))
@@ -199,18 +199,18 @@ def process(path, name, job, settings, out):
     per_object = []
     for o in objs:
         w = write.group_weights(o, settings.group_name)
-        per_object.append({"name": o.name, "vertices": len(w), "face_vertices": int((w >= 0.5).sum())})
+        per_object.append(ObjectCount(name=o.name, vertices=len(w), face_vertices=int((w >= 0.5).sum())))
     m = result.metrics
     timings["total"] = round(time.perf_counter() - t0, 4)
-    message = "; ".join([result.message] + (lods["notes"] if lods else []) +
+    message = "; ".join([result.message] + (lods.notes if lods else []) +
                         ([f"taken as the character: {_names([o.name for o in objs])} (left out: "
                           f"{_names(sorted(left_out))}; the report says why)"] if left_out else []))
-    return {"input": os.path.abspath(path), "name": name, "status": result.status, "message": message,
-            "objects": per_object, "views": m.views, "renders": m.renders, "boxes": m.boxes,
-            "confidence": m.confidence, "biased_max_score": m.biased_max_score, "metrics": m.to_dict(),
-            "seconds": timings, "settings": settings.to_dict(), "outputs": outputs, "lods": lods,
-            "input_identity": source, "options": {k: job[k] for k in core_batch.OUTPUT_OPTIONS},
-            "character": {"objects": [o.name for o in objs], "left_out": left_out, "groups_screened": tried}}
+    return Report(input=os.path.abspath(path), name=name, status=result.status, message=message,
+                  objects=per_object, views=m.views, renders=m.renders, boxes=m.boxes, confidence=m.confidence,
+                  biased_max_score=m.biased_max_score, metrics=m.to_dict(), seconds=timings,
+                  settings=settings.to_dict(), outputs=outputs, lods=lods, input_identity=source,
+                  options=job.output_options(),
+                  character=Character(objects=[o.name for o in objs], left_out=left_out, groups_screened=tried))
 
 
 def _die_with(parent_pid):
@@ -226,8 +226,8 @@ def _die_with(parent_pid):
 def run_worker(job_path):
     """A worker process: the coordinator's job file, then the items one after another."""
     with open(job_path) as f:
-        job = json.load(f)
-    _die_with(job["coordinator_pid"])
+        job = Job.from_dict(json.load(f))
+    _die_with(job.coordinator_pid)
     return run_items(job)
 
 
@@ -247,13 +247,12 @@ def _no_cyclic_gc():
 
 
 def run_items(job):
-    """Process job["items"], writing a report for each (also in the coordinator's own process)."""
-    settings = Settings.from_dict(job["settings"]).validate()
-    out = files.OutputDir(job["output_dir"], job["run_id"], protect=job["protect"], force=job.get("force", False),
-                          joined=job.get("joined", False))
+    """Process the Job's items, writing a report for each (also in the coordinator's own process)."""
+    settings = Settings.from_dict(job.settings).validate()
+    out = files.OutputDir(job.output_dir, job.run_id, protect=job.protect, force=job.force, joined=job.joined)
     crash_on = os.environ.get("FACEKEEP_TEST_CRASH_ON")  # tests: make this worker die like a segfault
-    for item in job["items"]:
-        path, name = item["input"], item["name"]
+    for item in job.items:
+        path, name = item.input, item.name
         t = time.perf_counter()
         if crash_on and os.path.basename(path) == crash_on:
             os.kill(os.getpid(), signal.SIGKILL)
@@ -261,19 +260,18 @@ def run_items(job):
             with _no_cyclic_gc():
                 report = process(path, name, job, settings, out)
         except FaceKeepError as exc:
-            report = {"input": path, "name": name, "status": "error", "message": str(exc)}
+            report = Report(input=path, name=name, status="error", message=str(exc))
         except Exception as exc:  # anything else: report it with its cause, go on with the next file
-            report = {"input": path, "name": name, "status": "error",
-                      "message": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()}
-        report["run_id"] = job["run_id"]
+            report = Report(input=path, name=name, status="error", message=f"{type(exc).__name__}: {exc}",
+                            traceback=traceback.format_exc())
+        report.run_id = job.run_id
         try:
-            out.write_json(core_batch.report_path(out.path, name), report)
+            out.write_json(core_batch.report_path(out.path, name), report.to_dict())
         except (FaceKeepError, OSError) as exc:  # this input has no report; the others go on
             print(f"[facekeep] error   {os.path.basename(path)}: its report could not be written: {exc}",
                   file=sys.stderr, flush=True)
             continue
-        conf = report.get("confidence")
-        extra = f" confidence {conf:.2f}" if conf is not None else ""
-        print(f"[facekeep] {report['status']:7s} {os.path.basename(path)} ({time.perf_counter() - t:.1f} s)"
-              f"{extra}: {report['message']} [of {job['total']}]", file=sys.stderr, flush=True)
+        extra = f" confidence {report.confidence:.2f}" if report.confidence is not None else ""
+        print(f"[facekeep] {report.status:7s} {os.path.basename(path)} ({time.perf_counter() - t:.1f} s)"
+              f"{extra}: {report.message} [of {job.total}]", file=sys.stderr, flush=True)
     return 0

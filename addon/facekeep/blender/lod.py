@@ -16,6 +16,7 @@ import numpy as np
 
 from ..core import lod as core_lod
 from ..core.errors import FaceKeepError
+from ..core.formats import LodLevel, LodReport
 from . import compat, write
 
 SUFFIX = "_LOD"
@@ -432,26 +433,24 @@ def _copy_shape_keys(obj, lod_obj, kept, moved):
 
 
 def report_notes(report):
-    """What an artist should hear about a make_lods report: objects a ratio left without
+    """What an artist should hear about a make_lods LodReport: objects a ratio left without
     triangles, and ratios the simplifier could not reach (it stops when every collapse left
     would open a UV seam or an open border or flip a triangle: a low-poly game mesh made of
     separate parts, as OpenArena's, stops at 0.1 with about 1.4x the triangles asked)."""
     notes = []
-    for r in report["ratios"]:
-        if r["triangles"] > r.get("target_triangles", r["triangles"]):
-            notes.append(f"at {r['ratio']:g} the simplifier stopped at {r['triangles']} triangles of the "
-                         f"{r['target_triangles']} asked (UV seams, open borders and non-manifold edges hold the "
-                         "rest)")
-        if "kept" in r and r["evaluated_input_triangles"] != r["input_triangles"] and \
-                abs(r["kept"] - r["ratio"]) > 0.1 * r["ratio"]:
-            notes.append(f"at {r['ratio']:g} the LODs keep {r['kept']:g} of the triangles shown (the modifiers, "
+    for r in report.ratios:
+        if r.triangles > r.target_triangles:
+            notes.append(f"at {r.ratio:g} the simplifier stopped at {r.triangles} triangles of the "
+                         f"{r.target_triangles} asked (UV seams, open borders and non-manifold edges hold the rest)")
+        if r.evaluated_input_triangles != r.input_triangles and abs(r.kept - r.ratio) > 0.1 * r.ratio:
+            notes.append(f"at {r.ratio:g} the LODs keep {r.kept:g} of the triangles shown (the modifiers, "
                          "e.g. a Subdivision, apply after the simplification)")
-        if r.get("duplicate_triangles") and r is report["ratios"][0]:
-            notes.append(f"{r['duplicate_triangles']} triangles repeat another over the same three corners (copies "
+        if r.duplicate_triangles and r is report.ratios[0]:
+            notes.append(f"{r.duplicate_triangles} triangles repeat another over the same three corners (copies "
                          "or reversed copies); they were left out of the LODs")
-        if r["dropped"]:
-            notes.append(f"at {r['ratio']:g} no triangles were left for {', '.join(r['dropped'])} (no LOD made)")
-    for name, mods in sorted(report.get("unbound_modifiers", {}).items()):
+        if r.dropped:
+            notes.append(f"at {r.ratio:g} no triangles were left for {', '.join(r.dropped)} (no LOD made)")
+    for name, mods in sorted(report.unbound_modifiers.items()):
         notes.append(f"{name}: {', '.join(mods)} left off its LODs (bound to the original's vertices, the bind "
                      "would not fit a LOD; bind it again on each LOD if it is needed)")
     return notes
@@ -461,9 +460,9 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
     """`<object>_LOD<k>` for every character object and ratio (k = 1.. in the order given), in
     the collection '<character> LODs' (the top parent of the first object); existing LODs of these objects are replaced. The
     objects need the face group (run Detect Face first); an object without it gets LODs of
-    a plain simplification. Returns a report {ratios: [{ratio, level, objects made, dropped
-    (objects the budget left no triangle: no LOD of them at that ratio), triangles, ...}],
-    objects: [names]}. Nothing changes when it raises (bad input is checked first)."""
+    a plain simplification. Returns a core.formats.LodReport (a LodLevel per ratio, with the
+    objects made and those the budget left no triangle: no LOD of them at that ratio; its notes).
+    Nothing changes when it raises (bad input is checked first)."""
     ratios = tuple(ratios)
     objects = [o for o in objects if o.type == 'MESH' and len(o.data.polygons) and "facekeep_lod" not in o]
     if not objects:
@@ -476,7 +475,7 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
     while root.parent is not None:  # the character's name: its armature's, or the mesh's own
         root = root.parent
     coll = lod_collection(context, root.name)
-    report = {"ratios": [], "objects": []}
+    report = LodReport()
     unbound = {}  # object -> the bound modifiers left off its LODs
     for k, (ratio, per_object, stats) in enumerate(plans, start=1):
         made, dropped = [], []
@@ -519,16 +518,17 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
             made.append(lod.name)
             if progress:
                 progress(k, len(plans))
-        report["ratios"].append({"ratio": ratio, "level": k, "objects": made, "dropped": dropped, **stats})
+        report.ratios.append(LodLevel(ratio=ratio, level=k, objects=made, dropped=dropped, **stats))
     # what a viewer or an exporter draws: the triangles after the modifiers (a Subdivision
     # multiplies the simplified base mesh's, and not in proportion), of the LODs and the original
     context.view_layer.update()
     dg = context.evaluated_depsgraph_get()
     shown = sum(_evaluated_triangles(o, dg) for o in objects)
-    for r in report["ratios"]:
-        r["evaluated_triangles"] = sum(_evaluated_triangles(bpy.data.objects[n], dg) for n in r["objects"])
-        r["evaluated_input_triangles"] = shown
-        r["kept"] = round(r["evaluated_triangles"] / shown, 4) if shown else 0.0
-    report["objects"] = [o.name for o in objects]
-    report["unbound_modifiers"] = {name: sorted(set(mods)) for name, mods in unbound.items()}
+    for r in report.ratios:
+        r.evaluated_triangles = sum(_evaluated_triangles(bpy.data.objects[n], dg) for n in r.objects)
+        r.evaluated_input_triangles = shown
+        r.kept = round(r.evaluated_triangles / shown, 4) if shown else 0.0
+    report.objects = [o.name for o in objects]
+    report.unbound_modifiers = {name: sorted(set(mods)) for name, mods in unbound.items()}
+    report.notes = report_notes(report)
     return report

@@ -30,6 +30,7 @@ import time
 
 from . import files
 from .errors import FaceKeepError
+from .formats import STATUSES, Entry, Job, JobItem, Report, Summary
 from .settings import Settings
 from .settings import fields as settings_fields
 
@@ -236,27 +237,32 @@ def output_paths(output_dir, name, exports):
 
 
 def read_report(path, run_id=None):
-    """A FaceKeep report as a dict (only one of run `run_id` when given), else None."""
+    """The Report at `path` (only one of run `run_id` when given), else None (missing, not a
+    report, or of a newer schema)."""
     try:
         with open(path, encoding="utf-8") as f:
-            rep = json.load(f)
-    except (OSError, ValueError):
+            rep = Report.from_dict(json.load(f))
+    except (OSError, ValueError, TypeError):
         return None
-    if not isinstance(rep, dict) or not isinstance(rep.get("name"), str) or "status" not in rep:
+    if not rep.name or not isinstance(rep.name, str) or rep.status not in STATUSES:
         return None
-    if run_id is not None and rep.get("run_id") != run_id:
+    if run_id is not None and rep.run_id != run_id:
         return None
     return rep
 
 
 def write_report(out, path, rep):
-    """Write report `rep` at `path` unless that would replace what must not be replaced (or the
+    """Write Report `rep` at `path` unless that would replace what must not be replaced (or the
     file system refuses): True when written. One input's report never ends the run."""
     try:
-        out.write_json(path, rep)
+        out.write_json(path, rep.to_dict())
         return True
     except (FaceKeepError, OSError):
         return False
+
+
+def error_report(item, message, run_id):
+    return Report(input=item.input, name=item.name, status="error", message=message, run_id=run_id)
 
 
 def previous_names(output_dir):
@@ -264,8 +270,8 @@ def previous_names(output_dir):
     out = {}
     for rp in glob.glob(os.path.join(glob.escape(output_dir), "*.report.json")):
         rep = read_report(rp)
-        if rep and isinstance(rep.get("input"), str) and rp == report_path(output_dir, rep["name"]):
-            out[rep["input"]] = rep["name"]
+        if rep and isinstance(rep.input, str) and rep.input and rp == report_path(output_dir, rep.name):
+            out[rep.input] = rep.name
     return out
 
 
@@ -415,8 +421,9 @@ class _Workers:
         import subprocess  # (here: a single input runs without workers, and the import took 2 ms of it)
         self.count += 1
         path = os.path.join(self.job_dir, f"worker{self.count}.json")
+        job = dataclasses.replace(self.job, items=[JobItem(input=i.input, name=i.name) for i in items])
         with open(path, "w") as f:
-            json.dump(dict(self.job, items=[{"input": i.input, "name": i.name} for i in items]), f)
+            json.dump(job.to_dict(), f)
         cmd = [self.blender, "--background", "--factory-startup", "--disable-autoexec", "--python", self.cli,
                "--", "worker", path]
         proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=None,
@@ -538,45 +545,45 @@ def coordinate(args, blender, cli, log=None, inline=None):
         out.unlock()
 
 
-OUTPUT_OPTIONS = ("settings", "objects", "decimate", "export", "lods")
-
-
 def output_options(args, settings):
     """Every option that changes what a run writes for an input, as plain data (a job carries
     them; a report records them, and --resume redoes an input whose report's differ)."""
-    return {"settings": settings.to_dict(), "objects": list(args.objects) if args.objects else None,
-            "decimate": args.decimate, "export": list(args.export), "lods": list(args.lods)}
+    return job_of(args, settings).output_options()
+
+
+def job_of(args, settings, **kw):
+    """The Job of a run's arguments (kw: the run's own fields: run id, output folder, ...)."""
+    return Job(settings=settings.to_dict(), objects=list(args.objects) if args.objects else None,
+               decimate=args.decimate, export=list(args.export), lods=list(args.lods), **kw)
 
 
 def _run(args, blender, cli, log, t0, out, inputs, summary_path, inline=None):
     settings = settings_from(args)
     items = plan(inputs, list(args.inputs), out, args.export, names=[args.name] if getattr(args, "name", None) else None)
-    results = {}  # input -> report of this run
+    results = {}  # input -> Report of this run
     for item in items:
         if item.conflict:
-            rep = {"input": item.input, "name": item.name, "status": "error",
-                   "message": f"refused: {item.conflict}", "run_id": out.run_id}
+            rep = error_report(item, f"refused: {item.conflict}", out.run_id)
             write_report(out, item.report, rep)  # (refused too when the report itself is the conflict)
             results[item.input] = rep
-            log(f"[facekeep] error   {os.path.basename(item.input)}: {rep['message']}")
+            log(f"[facekeep] error   {os.path.basename(item.input)}: {rep.message}")
     pending = [i for i in items if not i.conflict]
     jobs = worker_slots(args.jobs, len(pending)) if pending else 0
     if pending and jobs < args.jobs:
         log(f"[facekeep] --jobs {args.jobs} capped to {jobs} (inputs, cores, memory)")
     chunk = max(1, -(-len(pending) // max(jobs, 1)))
     flag = {"signal": None}
-    job = dict(output_options(args, settings), run_id=out.run_id, coordinator_pid=os.getpid(),
-               output_dir=out.path, protect=list(args.inputs), total=len(inputs), force=out.force,
-               joined=out.joined)
+    job = job_of(args, settings, run_id=out.run_id, coordinator_pid=os.getpid(), output_dir=out.path,
+                 protect=list(args.inputs), total=len(inputs), force=out.force, joined=out.joined)
     with tempfile.TemporaryDirectory(prefix="facekeep-run-") as job_dir, _stop_signals(flag):
         workers = _Workers(blender, cli, job_dir, job)
         waiting = False
         in_process = inline is not None and len(pending) == 1
         if in_process:
             item = pending.pop()
-            inline(dict(job, items=[{"input": item.input, "name": item.name}]))
+            inline(dataclasses.replace(job, items=[JobItem(input=item.input, name=item.name)]))
             rep = read_report(item.report, out.run_id)
-            results[item.input] = rep or {"status": "error", "message": "no report was written by this run"}
+            results[item.input] = rep or error_report(item, "no report was written by this run", out.run_id)
             jobs = 0
         while (pending or workers.running) and not flag["signal"]:
             while pending and len(workers.running) < jobs:
@@ -603,26 +610,27 @@ def _run(args, blender, cli, log, t0, out, inputs, summary_path, inline=None):
     for item in items:
         rep = results.get(item.input)
         if rep is None:
-            rep = ({"status": "interrupted", "message": "not processed: the run was stopped"} if interrupted else
-                   {"status": "error", "message": "no report was written by this run"})
-        entries.append({"input": item.input, "name": item.name, "status": rep.get("status", "error"),
-                        "message": rep.get("message", ""), "confidence": rep.get("confidence"),
-                        "report": item.report if os.path.exists(item.report) else None,
-                        "outputs": rep.get("outputs", [])})
-    counts = {s: sum(1 for e in entries if e["status"] == s) for s in ("ok", "no_face", "error", "interrupted")}
-    summary = {"command": "detect", "run_id": out.run_id, "inputs": len(inputs), "counts": counts,
-               "seconds": round(time.time() - t0, 2), "jobs": jobs, "in_process": in_process,
-               "interrupted": interrupted,
-               "signal": signal.Signals(flag["signal"]).name if interrupted else None,
-               "shard": list(args.shard) if args.shard else None, "settings": settings.to_dict(),
-               "results": entries}
+            rep = (Report(status="interrupted", message="not processed: the run was stopped") if interrupted else
+                   error_report(item, "no report was written by this run", out.run_id))
+        entries.append(Entry.of(item.input, item.name, rep, item.report if os.path.exists(item.report) else None))
+    summary = Summary(run_id=out.run_id, inputs=len(inputs), counts=Summary.count(entries),
+                      seconds=round(time.time() - t0, 2), jobs=jobs, in_process=in_process, interrupted=interrupted,
+                      signal=signal.Signals(flag["signal"]).name if interrupted else None,
+                      shard=list(args.shard) if args.shard else None, settings=settings.to_dict(), results=entries)
     if summary_path is None:  # a cluster task: its client writes the summary
-        return 1 if counts["error"] or interrupted else 0
-    out.write_json(summary_path, summary)
-    log(f"[facekeep] {counts['ok']} ok, {counts['no_face']} no face, {counts['error']} failed"
-        + (f", {counts['interrupted']} not processed (stopped)" if interrupted else "")
-        + f" of {len(inputs)} in {summary['seconds']} s; summary: {summary_path}")
-    return 1 if counts["error"] or interrupted else 0
+        return summary.exit_status
+    out.write_json(summary_path, summary.to_dict())
+    log(summary_line(summary, summary_path))
+    return summary.exit_status
+
+
+def summary_line(summary, path):
+    """The run's last line on stderr."""
+    c = summary.counts
+    return (f"[facekeep] {c['ok']} ok, {c['no_face']} no face, {c['error']} failed"
+            + (f", {c['interrupted']} not processed (stopped)" if summary.interrupted else "")
+            + (f" ({summary.skipped} skipped by --resume)" if summary.skipped else "")
+            + f" of {summary.inputs} in {summary.seconds} s; summary: {path}")
 
 
 def _collect(out, proc, batch, results, log):
@@ -643,9 +651,8 @@ def _collect(out, proc, batch, results, log):
     for target in bad.outputs[:-1]:  # what it wrote of this input before it died
         if os.path.exists(target) and out.conflict(target) is None:
             os.remove(target)
-    rep = {"input": bad.input, "name": bad.name, "status": "error", "run_id": out.run_id,
-           "message": f"Blender ended ({reason}) while processing this file"}
+    rep = error_report(bad, f"Blender ended ({reason}) while processing this file", out.run_id)
     write_report(out, bad.report, rep)
     results[bad.input] = rep
-    log(f"[facekeep] error   {os.path.basename(bad.input)}: {rep['message']}")
+    log(f"[facekeep] error   {os.path.basename(bad.input)}: {rep.message}")
     return missing[1:]

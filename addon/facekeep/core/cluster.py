@@ -21,6 +21,7 @@ import os
 import sys
 
 from . import batch, files
+from .formats import Entry, Summary
 
 DONE = ("ok", "no_face")
 
@@ -72,14 +73,11 @@ def is_done(item, options):
     content (size and SHA-256: an older file restored under the name is not it) and these
     options, and every file it lists exists. What --resume skips."""
     rep = batch.read_report(item.report)
-    if rep is None or rep.get("status") not in DONE or rep.get("name") != item.name:
+    if rep is None or rep.status not in DONE or rep.name != item.name or rep.options != options:
         return False
-    if rep.get("options") != options:
+    if not set(item.outputs[:-1]) <= set(rep.outputs) or not all(os.path.isfile(p) for p in rep.outputs):
         return False
-    outputs = rep.get("outputs") or []
-    if not set(item.outputs[:-1]) <= set(outputs) or not all(os.path.isfile(p) for p in outputs):
-        return False
-    return files.same_content(item.input, rep.get("input_identity"))
+    return files.same_content(item.input, rep.input_identity)
 
 
 def task_spec(task):
@@ -90,22 +88,16 @@ def task_spec(task):
 
 
 def entry(item, rep):
-    """A summary entry (the local batch's fields, plus where it ran and how long it waited)."""
-    return {"input": item.input, "name": item.name, "status": rep.get("status", "error"),
-            "message": rep.get("message", ""), "confidence": rep.get("confidence"),
-            "report": item.report if os.path.exists(item.report) else None, "outputs": rep.get("outputs", []),
-            "worker": rep.get("worker"), "waited_seconds": rep.get("waited_seconds"),
-            "task_seconds": rep.get("task_seconds"), "skipped": bool(rep.get("skipped"))}
+    """A summary Entry (the local batch's fields, plus where it ran and how long it waited)."""
+    return Entry.of(item.input, item.name, rep, item.report if os.path.exists(item.report) else None)
 
 
 def summary(run_id, inputs, entries, seconds, interrupted, settings, scheduler, workers, signal_name=None,
             scheduler_lost=None):
-    counts = {s: sum(1 for e in entries if e["status"] == s) for s in ("ok", "no_face", "error", "interrupted")}
-    return {"command": "detect", "run_id": run_id, "inputs": len(inputs), "counts": counts,
-            "seconds": round(seconds, 2), "jobs": workers, "in_process": False, "interrupted": interrupted,
-            "signal": signal_name if interrupted else None, "shard": None, "settings": settings,
-            "scheduler": scheduler, "scheduler_lost": scheduler_lost,
-            "skipped": sum(1 for e in entries if e.get("skipped")), "results": entries}
+    return Summary(run_id=run_id, inputs=len(inputs), counts=Summary.count(entries), seconds=round(seconds, 2),
+                   jobs=workers, in_process=False, interrupted=interrupted,
+                   signal=signal_name if interrupted else None, settings=settings, scheduler=scheduler,
+                   scheduler_lost=scheduler_lost, skipped=sum(1 for e in entries if e.skipped), results=entries)
 
 
 def eta(done, total, elapsed):
@@ -125,7 +117,7 @@ def progress_line(done, total, elapsed, tty):
 
 
 def write_error_report(out, item, message):
-    rep = {"input": item.input, "name": item.name, "status": "error", "message": message, "run_id": out.run_id}
+    rep = batch.error_report(item, message, out.run_id)
     batch.write_report(out, item.report, rep)
     return rep
 

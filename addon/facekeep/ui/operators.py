@@ -201,8 +201,8 @@ class OBJECT_OT_facekeep_make_lods(_CharacterOperator, bpy.types.Operator):
                                    progress=lambda k, n: wm.progress_update(k))
         finally:
             wm.progress_end()
-        counts = ", ".join(f"{r['ratio']:g}: {r['triangles']}" for r in report["ratios"])
-        notes = "; ".join(lod.report_notes(report))
+        counts = ", ".join(f"{r.ratio:g}: {r.triangles}" for r in report.ratios)
+        notes = "; ".join(report.notes)
         self.report({'WARNING'} if notes else {'INFO'},
                     f"FaceKeep: LODs of {len(objects)} object(s), triangles {counts}" + (f"; {notes}" if notes else ""))
         return {'FINISHED'}

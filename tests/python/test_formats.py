@@ -1,0 +1,72 @@
+"""The JSON files FaceKeep writes (core/formats.py): each kind round-trips through its class,
+carries schema_version, refuses a newer schema, and docs/formats.md is what the classes say."""
+import dataclasses
+import json
+import pathlib
+
+import pytest
+
+from facekeep.core import batch, files, formats
+from facekeep.core.formats import (Character, Entry, Job, JobItem, LodLevel, LodReport, ObjectCount, Report,
+                                   Summary)
+
+DOC = pathlib.Path(__file__).resolve().parents[2] / "docs" / "formats.md"
+
+
+def samples():
+    lods = LodReport(ratios=[LodLevel(ratio=0.5, level=1, objects=["Body_LOD1"], triangles=10, kept=0.5)],
+                     objects=["Body"], unbound_modifiers={"Body": ["Skin (Surface Deform)"]}, notes=["n"])
+    rep = Report(input="/in/a.blend", name="a", status="ok", message="face found", run_id="R",
+                 objects=[ObjectCount(name="Body", vertices=3, face_vertices=1)], confidence=0.9,
+                 metrics={"up_axis": "Z"}, seconds={"total": 1.0}, outputs=["/o/a.blend"], lods=lods,
+                 input_identity={"size": 1, "sha256": "x", "stat": [1, 2, 3, 4]}, options={"lods": [0.5]},
+                 character=Character(objects=["Body"], left_out={"Prop": "apart"}, groups_screened=2))
+    summary = Summary(run_id="R", inputs=1, counts=Summary.count([Entry.of(rep.input, rep.name, rep)]),
+                      results=[Entry.of(rep.input, rep.name, rep, "/o/a.report.json")], shard=[0, 2])
+    job = Job(run_id="R", output_dir="/o", protect=["/in/a.blend"], lods=[0.5], items=[JobItem("/in/a.blend", "a")])
+    return [rep, summary, job, lods]
+
+
+@pytest.mark.parametrize("record", samples(), ids=lambda r: type(r).__name__)
+def test_every_kind_round_trips_through_json(record):
+    d = json.loads(json.dumps(record.to_dict()))
+    assert d["schema_version"] == formats.SCHEMA_VERSION
+    again = type(record).from_dict(d)
+    assert again == record and again.to_dict() == d
+
+
+def test_newer_schemas_are_refused_unknown_fields_dropped_missing_defaulted():
+    d = Report(name="a", status="ok").to_dict()
+    with pytest.raises(ValueError, match="newer FaceKeep"):
+        Report.from_dict(dict(d, schema_version=formats.SCHEMA_VERSION + 1))
+    r = Report.from_dict({"name": "a", "status": "ok", "from_the_future": 1})
+    assert r.outputs == [] and r.lods is None and not hasattr(r, "from_the_future")
+    with pytest.raises(ValueError):
+        Summary.from_dict([1, 2])
+
+
+def test_reports_on_disk_are_read_through_the_class(tmp_path):
+    out = files.OutputDir(tmp_path, "R1")
+    rep = Report(input="/lib/x.blend", name="x", status="no_face", run_id="R1")
+    assert batch.write_report(out, batch.report_path(str(tmp_path), "x"), rep)
+    got = batch.read_report(batch.report_path(str(tmp_path), "x"), run_id="R1")
+    assert got == rep and isinstance(got, Report)
+    raw = json.loads((tmp_path / "x.report.json").read_text())
+    assert raw["schema_version"] == formats.SCHEMA_VERSION
+    (tmp_path / "y.report.json").write_text(json.dumps(dict(raw, name="y", schema_version=99)))
+    assert batch.read_report(str(tmp_path / "y.report.json")) is None  # a newer FaceKeep's: not ours to trust
+
+
+def test_the_summary_counts_and_exit_status():
+    entries = [Entry(status="ok"), Entry(status="no_face"), Entry(status="error")]
+    s = Summary(counts=Summary.count(entries), results=entries)
+    assert s.counts == {"ok": 1, "no_face": 1, "error": 1, "interrupted": 0} and s.exit_status == 1
+    assert dataclasses.replace(s, counts=Summary.count(entries[:2])).exit_status == 0
+    assert dataclasses.replace(s, counts=Summary.count(entries[:2]), scheduler_lost="gone").exit_status == 1
+
+
+def test_the_field_list_in_docs_is_generated_from_the_classes():
+    assert DOC.read_text() == formats.describe(), \
+        "docs/formats.md is stale: PYTHONPATH=addon python3 -m facekeep.core.formats > docs/formats.md"
+    for cls in (Report, Summary, Entry, Job, JobItem, LodReport, LodLevel, ObjectCount, Character):
+        assert f"## `{cls.__name__}`" in DOC.read_text()
