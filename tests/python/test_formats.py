@@ -70,3 +70,17 @@ def test_the_field_list_in_docs_is_generated_from_the_classes():
         "docs/formats.md is stale: PYTHONPATH=addon python3 -m facekeep.core.formats > docs/formats.md"
     for cls in (Report, Summary, Entry, Job, JobItem, LodReport, LodLevel, ObjectCount, Character):
         assert f"## `{cls.__name__}`" in DOC.read_text()
+
+
+def test_the_object_property_round_trips_and_reads_older_ones():
+    """obj["facekeep"] holds its nested parts as JSON strings (ID properties); an older one,
+    without schema_version or some fields, still reads."""
+    from facekeep.core.formats import StoredResult
+    s = StoredResult(status="ok", confidence=0.8, metrics={"up_axis": "Y", "landmarks": {"nose_tip": {}}},
+                     landmark_anchors={"nose_tip": {"object": "Head", "vertex": 3, "offset": [0, 0, 0]}})
+    prop = s.to_property()
+    assert all(not isinstance(v, (dict, list)) for v in prop.values()) and "metrics_json" in prop
+    assert StoredResult.from_property(prop) == s
+    old = StoredResult.from_property({"status": "ok", "metrics_json": '{"up_axis": "Z"}'})
+    assert old.metrics == {"up_axis": "Z"} and old.landmark_anchors == {} and old.confidence == 0.0
+    assert StoredResult.from_property(None) is None and StoredResult.from_property({"metrics_json": "{bad"}) is not None

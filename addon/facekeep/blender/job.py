@@ -67,7 +67,9 @@ class DetectJob:
         result.timings["write"] = round(time.perf_counter() - t, 4)
         result.timings["total"] = round(time.perf_counter() - self.t0, 4)
         for obj in written:
-            obj["facekeep"]["seconds"] = result.timings["total"]
+            info = write.stored(obj)
+            info.seconds = result.timings["total"]
+            obj["facekeep"] = info.to_property()
         self.result = result
         return result
 

@@ -8,7 +8,6 @@ material, as a glTF export would split it) and welded by position, so UV seams a
 borders stay closed and only slide along themselves (native/include/facekeep/simplify.h).
 """
 import dataclasses
-import json
 import time
 
 import bpy
@@ -256,14 +255,10 @@ def _landmarks(objects, centre=(0.0, 0.0, 0.0)):
     by_name = {o.name: o for o in objects}
     centre = np.asarray(centre, np.float64)
     for o in objects:
-        info = o.get("facekeep")
+        info = write.stored(o)
         if info is None:
             continue
-        try:
-            anchors = json.loads(info.get("landmark_anchors_json") or "{}")
-            found = json.loads(info["metrics_json"]).get("landmarks") or {}
-        except (TypeError, KeyError, ValueError, AttributeError):
-            continue
+        anchors, found = info.landmark_anchors, info.metrics.get("landmarks") or {}
         out = {}
         for name, mark in found.items():
             a = anchors.get(name)

@@ -1,9 +1,9 @@
 """Writing FaceKeep's results into the user's objects: vertex groups, metrics, the modifier."""
-import json
 
 import numpy as np
 
 from ..core import files
+from ..core.formats import StoredResult
 
 MODIFIER_NAME = "FaceKeep Decimate"
 # Decimate mapping: the modifier reads a derived group, weight = DECIMATE_CAP * importance,
@@ -63,22 +63,19 @@ def group_weights(obj, name):
 
 
 def store_metrics(obj, result, settings, group_name, anchors=None):
-    """The run's metrics on obj; anchors: the landmarks tied to the mesh's own vertices
-    (scene_io.landmark_anchors), which Make LODs reads in the rest pose."""
-    obj["facekeep"] = {
-        "landmark_anchors_json": json.dumps(anchors or {}),
-        "status": result.status,
-        "confidence": float(result.metrics.confidence),
-        "boxes": int(result.metrics.boxes),
-        "views": int(result.metrics.views),
-        "renders": int(result.metrics.renders),
-        "face_vertices": int(result.metrics.face_vertices),
-        "seconds": float(sum(result.timings.values())),
-        "group": group_name,
-        "metrics_json": json.dumps(result.metrics.to_dict()),
-        "timings_json": json.dumps(result.timings),
-        "settings_json": json.dumps(settings.to_dict()),
-    }
+    """The run's metrics on obj (core.formats.StoredResult); anchors: the landmarks tied to the
+    mesh's own vertices (scene_io.landmark_anchors), which Make LODs reads in the rest pose."""
+    obj["facekeep"] = StoredResult(
+        status=result.status, confidence=float(result.metrics.confidence), boxes=int(result.metrics.boxes),
+        views=int(result.metrics.views), renders=int(result.metrics.renders),
+        face_vertices=int(result.metrics.face_vertices), seconds=float(sum(result.timings.values())),
+        group=group_name, metrics=result.metrics.to_dict(), timings=dict(result.timings),
+        settings=settings.to_dict(), landmark_anchors=anchors or {}).to_property()
+
+
+def stored(obj):
+    """The StoredResult Detect Face left on obj, or None."""
+    return StoredResult.from_property(obj.get("facekeep")) if obj is not None else None
 
 
 def detected_up(objects, settings):
@@ -87,11 +84,9 @@ def detected_up(objects, settings):
     from ..core.settings import UP_AXES
     if settings.up_axis == "AUTO":
         for o in objects:
-            info = o.get("facekeep")
-            try:
-                return UP_AXES[json.loads(info["metrics_json"])["up_axis"]]
-            except (TypeError, KeyError, ValueError):
-                continue
+            info = stored(o)
+            if info is not None and info.metrics.get("up_axis") in UP_AXES:
+                return UP_AXES[info.metrics["up_axis"]]
     return settings.up
 
 

@@ -5,6 +5,7 @@ to_dict / from_dict, and a schema_version in every file (as glTF's asset.version
     summary.json       Summary     the whole run, an Entry per input
     worker job file    Job         what the coordinator hands a worker (items: JobItem)
     report "lods"      LodReport   what Make LODs made, a LodLevel per ratio
+    obj["facekeep"]    StoredResult  what Detect Face left on each character object
 
 Readers go through these classes; other tools may read the files by the field list, which
 docs/formats.md holds, generated from the classes (`python3 -m facekeep.core.formats`; a test
@@ -241,7 +242,56 @@ class Job(Record):
         return {k: getattr(self, k) for k in self.OUTPUT_OPTIONS}
 
 
-FILES = (("NAME.report.json", Report), ("summary.json", Summary), ("worker job file", Job))
+# -- on the object ------------------------------------------------------------------------
+
+@dataclasses.dataclass
+class StoredResult(Record):
+    """The object's custom property `facekeep` after Detect Face (an ID property group: the
+    nested parts are kept as JSON strings, `<field>_json`, which ID properties hold as they are)."""
+    status: str = _doc("no_face", "ok or no_face")
+    confidence: float = _doc(0.0, "as the report's")
+    boxes: int = _doc(0, "as the report's")
+    views: int = _doc(0, "as the report's")
+    renders: int = _doc(0, "as the report's")
+    face_vertices: int = _doc(0, "vertices of the kept face region")
+    seconds: float = _doc(0.0, "the whole detection's time")
+    group: str = _doc("FaceKeep", "the vertex group the weights went to")
+    metrics: dict = _doc({}, "everything the detection measured (core.pipeline.Metrics)")
+    timings: dict = _doc({}, "seconds per stage")
+    settings: dict = _doc({}, "the detection settings")
+    landmark_anchors: dict = _doc({}, "landmark -> {object, vertex, offset}: the landmarks tied to the mesh, "
+                                      "which Make LODs reads on the rest pose")
+
+    NESTED = ("metrics", "timings", "settings", "landmark_anchors")
+
+    def to_property(self):
+        """What goes into obj["facekeep"]."""
+        d = self.to_dict()
+        for k in self.NESTED:
+            d[k + "_json"] = json.dumps(d.pop(k))
+        return d
+
+    @classmethod
+    def from_property(cls, prop):
+        """The StoredResult of obj.get("facekeep") (an ID property group or a dict), or None."""
+        if prop is None or not hasattr(prop, "keys"):
+            return None
+        d = {k: prop[k] for k in prop.keys()}
+        for k in cls.NESTED:
+            raw = d.pop(k + "_json", None)
+            if isinstance(raw, str):
+                try:
+                    d[k] = json.loads(raw)
+                except ValueError:
+                    pass
+        try:
+            return cls.from_dict(d)
+        except (ValueError, TypeError):
+            return None
+
+
+FILES = (("NAME.report.json", Report), ("summary.json", Summary), ("worker job file", Job),
+         ('the object property "facekeep" (in the .blend)', StoredResult))
 
 
 def describe():

@@ -27,16 +27,17 @@ class VIEW3D_PT_facekeep(_FaceKeepPanel, bpy.types.Panel):
         col.prop(props, "group_name", text="Group")
         col.operator("object.facekeep_detect", icon='USER')
         obj = context.active_object
-        info = obj.get("facekeep") if obj else None
+        from ..blender.write import stored  # (lazily: numpy)
+        info = stored(obj)
         if info:
             box = layout.box()
-            ok = info.get("status") == "ok"
+            ok = info.status == "ok"
             box.label(text="Face found" if ok else "No face found", icon='CHECKMARK' if ok else 'INFO')
             col = box.column(align=True)
-            col.label(text=f"Confidence: {info.get('confidence', 0):.2f}")
-            col.label(text=f"Boxes: {info.get('boxes', 0)}  Views: {info.get('views', 0)}")
-            col.label(text=f"Face vertices: {info.get('face_vertices', 0)}")
-            col.label(text=f"Time: {info.get('seconds', 0):.1f} s")
+            col.label(text=f"Confidence: {info.confidence:.2f}")
+            col.label(text=f"Boxes: {info.boxes}  Views: {info.views}")
+            col.label(text=f"Face vertices: {info.face_vertices}")
+            col.label(text=f"Time: {info.seconds:.1f} s")
         col = layout.column(align=True)
         col.prop(props, "decimate_ratio")
         col.operator("object.facekeep_add_decimate", text="Add Decimate", icon='MOD_DECIM')
