@@ -14,7 +14,8 @@ from test_pipeline import character
 from facekeep.core import batch, report
 from facekeep.core.errors import FaceKeepError
 from facekeep.core.images import encode_png, read_bmp, ssim
-from facekeep.core.pipeline import Detection, RenderedView, shape_weights
+from facekeep.core.pipeline import Detection, shape_weights
+from facekeep.core.results import RenderedView
 from facekeep.core.settings import Settings
 
 

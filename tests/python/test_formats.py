@@ -84,3 +84,4 @@ def test_the_object_property_round_trips_and_reads_older_ones():
     old = StoredResult.from_property({"status": "ok", "metrics_json": '{"up_axis": "Z"}'})
     assert old.metrics == {"up_axis": "Z"} and old.landmark_anchors == {} and old.confidence == 0.0
     assert StoredResult.from_property(None) is None and StoredResult.from_property({"metrics_json": "{bad"}) is not None
+

@@ -82,3 +82,9 @@ def test_face_region_wins(fk):
     assert face.mean() > 3 * back.mean()
     # the most important vertex is on the face
     assert is_face[weights.argmax()]
+
+
+def test_landmark_names_follow_the_detector_order():
+    from facekeep.core.detectors import LANDMARKS
+    from facekeep.core.results import Landmark
+    assert [m.key for m in Landmark] == list(LANDMARKS) and [int(m) for m in Landmark] == list(range(len(LANDMARKS)))

@@ -17,7 +17,8 @@ from mathutils import Matrix, Vector
 
 from ..core.errors import FaceKeepError
 from ..core.images import read_bmp
-from ..core.pipeline import RenderedView, robust_box
+from ..core.geometry import robust_box
+from ..core.results import RenderedView
 from . import compat
 from .scene_io import world_scale
 

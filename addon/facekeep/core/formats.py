@@ -28,8 +28,10 @@ def _doc(default, text, **kw):
 class Record:
     """to_dict / from_dict for the dataclasses below (nested records and lists of them)."""
 
-    def to_dict(self):
-        out = {"schema_version": SCHEMA_VERSION}
+    def to_dict(self, versioned=True):
+        """Plain JSON data; versioned: with schema_version (a file's top level; nested records
+        go without it)."""
+        out = {"schema_version": SCHEMA_VERSION} if versioned else {}
         for f in dataclasses.fields(self):
             out[f.name] = _plain(getattr(self, f.name))
         return out
@@ -52,7 +54,7 @@ class Record:
 
 def _plain(value):
     if isinstance(value, Record):
-        return value.to_dict()
+        return value.to_dict(versioned=False)
     if isinstance(value, (list, tuple)):
         return [_plain(v) for v in value]
     if isinstance(value, dict):

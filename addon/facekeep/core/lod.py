@@ -38,6 +38,8 @@ is the face group alone.
 """
 import numpy as np
 
+from .geometry import smoothstep
+
 CORE_LANDMARKS = ("right_eye", "left_eye", "nose_tip", "mouth")
 CORE_RADIUS = 0.25
 CORE_FALLOFF = 0.25
@@ -52,11 +54,6 @@ HEAD_LEVEL = (HEAD_COST - 1.0) / IMPORTANCE_FACTOR
 # the evaluation's eyes-nose-mouth region: within this many eye distances of those landmarks
 # (fixed, independent of CORE_RADIUS, so a change of the curve cannot move the yardstick)
 FEATURE_RADIUS = 0.25
-
-
-def smoothstep(x):
-    t = np.clip(x, 0.0, 1.0)
-    return t * t * (3.0 - 2.0 * t)
 
 
 def core_weights(positions, landmarks, radius=None):

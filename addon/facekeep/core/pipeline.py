@@ -18,92 +18,15 @@ yields Progress after every render (so a modal operator can step it and a
 batch run can print it); .result holds the Result when it is exhausted.
 """
 import dataclasses
-import math
 import time
-import typing
 
 import numpy as np
 
 from .detectors import LANDMARKS, Sources, detect_images
 from .errors import FaceKeepError
-from .settings import UP_AXES
-
-
-@dataclasses.dataclass
-class RenderedView:
-    image: np.ndarray        # (H, W, 3) uint8, top row first
-    view: np.ndarray         # (4, 4) world -> camera
-    projection: np.ndarray   # (4, 4) camera -> clip (OpenGL)
-
-
-class Renderer(typing.Protocol):
-    """Renders the character (blender/render.py; tests use a fake one)."""
-
-    def render(self, direction, pass_name, frame=None, up=None) -> RenderedView:
-        """direction: unit vector from the model toward the camera; frame: (N, 3) points the
-        view must show (None: the whole character); up: the camera's up (None: the settings')."""
-
-
-class Detector(typing.Protocol):
-    """Finds faces in one image (the native FaceDetector; tests use an oracle)."""
-
-    def detect(self, image):
-        """-> an object with boxes (float32[R, 5] x, y, w, h, confidence) and cascade (int[R])."""
-
-
-@dataclasses.dataclass
-class Progress:
-    done: int
-    total: int
-    message: str
-
-
-@dataclasses.dataclass
-class Metrics:
-    """What a run measured; reports, the object's custom property and the panel read it."""
-    confidence: float            # agreement of directions and boxes on the face region, 0..1
-    views: int                   # rendered directions (sampling + close-ups)
-    sampling_views: int
-    refine_views: int
-    renders: int                 # images (views x passes)
-    boxes: int                   # detector boxes over all images
-    hit_views: int               # sampling directions with at least one box
-    agreeing_views: int          # directions whose boxes landed on the face region
-    agreeing_sampling_views: int
-    boxes_on_face: int
-    box_share_on_face: float
-    facing_views: int            # sampling directions within 60 degrees of the face direction (0: unknown)
-    facing_views_agreeing: int   # of them, those whose boxes landed on the face region
-    sources_agreeing: list       # names of the detectors (cascade files, blazeface) with boxes on the face
-    passes_agreeing: list
-    biased_max_score: float      # thesis §3.6.3
-    group_count: int
-    kept_groups: list
-    face_vertices: int           # vertices of the kept region
-    important_vertices: int      # weight >= 0.5
-    vertices: int
-    outlier_vertices: int        # stray vertices far outside the model (ignored)
-    warnings: list
-    up_axis: str                 # the up axis the run used (found from the landmarks when AUTO)
-    up_axis_detected: bool       # True when AUTO found it (never without a face)
-    probe_renders: int           # AUTO: the images of the up-axis probe
-    landmarks: dict              # name -> {position [x, y, z], vertex, views}: BlazeFace's, on the face
-    landmark_views: int          # directions whose landmarks landed on the face region
-    face_direction: list         # unit vector the face looks along (from the eyes and mouth), or []
-
-    def to_dict(self):
-        return dataclasses.asdict(self)
-
-
-@dataclasses.dataclass
-class Result:
-    status: str                  # "ok" or "no_face"
-    weights: np.ndarray          # (V,) importance in [0, 1]
-    scores: np.ndarray           # (V,) raw accumulated scores
-    region: np.ndarray           # (V,) bool: the kept face region before smoothing
-    metrics: Metrics
-    timings: dict
-    message: str = ""
+from .geometry import (face_up, nearest_axis, on_axis, pixel_rays, robust_box, rotate, same_camera, smoothstep,
+                       vertex_normals)
+from .results import CORE_LANDMARKS, EYES_AND_MOUTH, Metrics, Progress, Result
 
 
 def load_native():
@@ -114,20 +37,6 @@ def load_native():
     return native
 
 
-def rotate(v, axis, degrees):
-    """Rodrigues rotation of v about a unit axis."""
-    a = math.radians(degrees)
-    axis = np.asarray(axis, float)
-    v = np.asarray(v, float)
-    return v * math.cos(a) + np.cross(axis, v) * math.sin(a) + axis * (axis @ v) * (1 - math.cos(a))
-
-
-# A vertex is an outlier when it lies further outside the box of the 1st..99th percentiles
-# than that box's own size: a stray vertex at 1e20 (a broken export) would otherwise set the
-# framing, the weld tolerance and the model height. Real characters have no such vertex: the
-# percentile box of a T-pose already spans its arms, and nothing of a body lies a whole
-# body-size beyond it.
-OUTLIER_PERCENTILE = 1.0
 # Level 0 of the geosphere holds the two poles, which look straight down on the head (or up
 # from the feet): directions within ~8 degrees of the up axis are dropped.
 POLE_COSINE = 0.99
@@ -152,9 +61,6 @@ FACING_COSINE = 0.5
 # A face needs boxes from at least this many distinct directions: one box, or boxes from one
 # direction only (a frontal view gives 3-4 from cascades x passes), never make a face.
 MIN_AGREEING_DIRECTIONS = 2
-# The landmarks whose agreement decides whether a CNN box counts (core.detectors.LANDMARKS order):
-# the eyes, the nose tip and the mouth; the ears are often hidden.
-CORE_LANDMARKS = (0, 1, 2, 3)
 # Views are rendered this many at a time, then their images searched side by side
 # (core.detectors.detect_images); the images of a pair are all that is held.
 VIEWS_AT_ONCE = 2
@@ -163,74 +69,11 @@ VIEWS_AT_ONCE = 2
 OCCLUDER_REACH = 100.0
 
 
-def robust_box(positions, counted=None):
-    """(lo, hi, outlier mask) of (V, 3) points; lo..hi holds every counted point that is not an
-    outlier. counted: the points the percentiles are taken over (None: all), e.g. the vertices
-    of faces, so that loose points, however many, neither set the box nor push the surface out
-    of it (they are not drawn; the mask marks the ones outside the box as outliers too)."""
-    p = np.asarray(positions, np.float64)
-    base = p if counted is None or not np.any(counted) else p[counted]
-    lo, hi = np.percentile(base, [OUTLIER_PERCENTILE, 100 - OUTLIER_PERCENTILE], axis=0)
-    size = float(np.max(hi - lo))
-    far = ((p < lo - size) | (p > hi + size)).any(axis=1)
-    keep = ~far if counted is None or not np.any(counted) else (~far & counted)
-    inner = p[keep]
-    return inner.min(0), inner.max(0), far
-
-
-def pixel_rays(view, projection, width, height, pixels):
-    """Camera rays through pixels (N, 2), origin top-left: (origins, directions) in world space,
-    from the near to the far plane (perspective or orthographic, OpenGL clip conventions)."""
-    inv = np.linalg.inv(np.asarray(projection, np.float64) @ np.asarray(view, np.float64))
-    x = 2.0 * pixels[:, 0] / width - 1.0
-    y = 1.0 - 2.0 * pixels[:, 1] / height
-    ends = []
-    for z in (-1.0, 1.0):
-        c = np.stack([x, y, np.full_like(x, z), np.ones_like(x)], axis=1) @ inv.T
-        ends.append(c[:, :3] / c[:, 3:4])
-    return ends[0], ends[1] - ends[0]
-
-
-def vertex_normals(positions, triangles):
-    """Area-weighted unit vertex normals (zero for a vertex of no triangle)."""
-    p = np.asarray(positions, np.float64)
-    t = np.asarray(triangles, np.int64)
-    n = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
-    # bincount, not np.add.at: 0.34 s instead of 1.46 s for 1M triangles
-    out = np.stack([sum(np.bincount(t[:, k], weights=n[:, c], minlength=len(p)) for k in range(3))
-                    for c in range(3)], axis=1)
-    length = np.linalg.norm(out, axis=1, keepdims=True)
-    return (out / np.where(length > 0, length, 1.0)).astype(np.float32)
-
-
-def face_up(right_eye, left_eye, mouth):
-    """The face's up (not normalised): from the mouth to between the eyes."""
-    return (np.asarray(right_eye) + np.asarray(left_eye)) / 2 - np.asarray(mouth)
-
-
-def nearest_axis(v):
-    """The name of the axis (core.settings.UP_AXES) nearest to the direction v."""
-    return max(UP_AXES, key=lambda n: float(np.asarray(UP_AXES[n], np.float64) @ np.asarray(v, np.float64)))
-
-
 def _sources(detector):
     """Which sources a detector runs (core.detectors.Sources: their indices), to tell whether
     two detectors find the same boxes."""
     parts = getattr(detector, "parts", None)
     return [first for first, _ in parts] if parts is not None else detector
-
-
-def on_axis(v):
-    """Whether the direction v is a coordinate axis (as the probe's six; to float precision)."""
-    v = np.asarray(v, np.float64)
-    return bool(np.allclose(v, UP_AXES[nearest_axis(v)], rtol=0.0, atol=1e-6))
-
-
-def same_camera(direction, up, other_direction, other_up):
-    """Whether two full views are rendered by the same camera (direction and camera up equal to
-    float precision): the same image."""
-    return bool(np.allclose(direction, other_direction, rtol=0.0, atol=1e-6) and
-                np.allclose(up, other_up, rtol=0.0, atol=1e-6))
 
 
 def vote_axis(faces):
@@ -245,11 +88,6 @@ def vote_axis(faces):
             axis = nearest_axis(up)
             votes[axis] = votes.get(axis, 0.0) + float(score)
     return max(votes, key=votes.get) if votes else None
-
-
-def smoothstep(x):
-    t = np.clip(np.asarray(x, np.float32), 0.0, 1.0)
-    return (t * t * (3.0 - 2.0 * t)).astype(np.float32)
 
 
 def shape_weights(fk, mesh, filtered, positions, settings):
@@ -272,7 +110,7 @@ def shape_weights(fk, mesh, filtered, positions, settings):
         w = fk.geodesic_dilate(mesh, core, radius=settings.grow * size)
     if settings.smooth_iterations:
         w = fk.smooth(mesh, w, iterations=settings.smooth_iterations)
-    return smoothstep(w)
+    return smoothstep(np.asarray(w, np.float32)).astype(np.float32)
 
 
 class Detection:
@@ -510,7 +348,7 @@ class Detection:
         without such a box (the cascades give no landmarks)."""
         acc = np.zeros(3)
         for b in boxes:
-            k = [b["marks"].get(i) for i in (0, 1, 3)]  # right eye, left eye, mouth
+            k = [b["marks"].get(i) for i in EYES_AND_MOUTH]
             if any(p is None for p in k):
                 continue
             re, le, mo = k
@@ -785,7 +623,7 @@ class Detection:
                 for box, pts in zip(found.boxes, marks):
                     if not np.isfinite(pts).all():
                         continue
-                    pts = pts[[0, 1, 3]].astype(np.float64)  # eyes and mouth, back to this image's pixels
+                    pts = pts[list(EYES_AND_MOUTH)].astype(np.float64)  # back to this image's pixels
                     for _ in range(k):
                         pts = np.stack([w - pts[:, 1], pts[:, 0]], axis=1)
                     origins, dirs = pixel_rays(rv.view, rv.projection, w, h, pts)

@@ -1,0 +1,91 @@
+"""Geometry the detection needs (no bpy): rotations, the robust box of a point cloud, camera
+rays, vertex normals, axes, and the smoothstep every falloff uses."""
+import math
+
+import numpy as np
+
+from .settings import UP_AXES
+
+# A vertex is an outlier when it lies further outside the box of the 1st..99th percentiles
+# than that box's own size: a stray vertex at 1e20 (a broken export) would otherwise set the
+# framing, the weld tolerance and the model height. Real characters have no such vertex: the
+# percentile box of a T-pose already spans its arms, and nothing of a body lies a whole
+# body-size beyond it.
+OUTLIER_PERCENTILE = 1.0
+
+
+def rotate(v, axis, degrees):
+    """Rodrigues rotation of v about a unit axis."""
+    a = math.radians(degrees)
+    axis = np.asarray(axis, float)
+    v = np.asarray(v, float)
+    return v * math.cos(a) + np.cross(axis, v) * math.sin(a) + axis * (axis @ v) * (1 - math.cos(a))
+
+
+def robust_box(positions, counted=None):
+    """(lo, hi, outlier mask) of (V, 3) points; lo..hi holds every counted point that is not an
+    outlier. counted: the points the percentiles are taken over (None: all), e.g. the vertices
+    of faces, so that loose points, however many, neither set the box nor push the surface out
+    of it (they are not drawn; the mask marks the ones outside the box as outliers too)."""
+    p = np.asarray(positions, np.float64)
+    base = p if counted is None or not np.any(counted) else p[counted]
+    lo, hi = np.percentile(base, [OUTLIER_PERCENTILE, 100 - OUTLIER_PERCENTILE], axis=0)
+    size = float(np.max(hi - lo))
+    far = ((p < lo - size) | (p > hi + size)).any(axis=1)
+    keep = ~far if counted is None or not np.any(counted) else (~far & counted)
+    inner = p[keep]
+    return inner.min(0), inner.max(0), far
+
+
+def pixel_rays(view, projection, width, height, pixels):
+    """Camera rays through pixels (N, 2), origin top-left: (origins, directions) in world space,
+    from the near to the far plane (perspective or orthographic, OpenGL clip conventions)."""
+    inv = np.linalg.inv(np.asarray(projection, np.float64) @ np.asarray(view, np.float64))
+    x = 2.0 * pixels[:, 0] / width - 1.0
+    y = 1.0 - 2.0 * pixels[:, 1] / height
+    ends = []
+    for z in (-1.0, 1.0):
+        c = np.stack([x, y, np.full_like(x, z), np.ones_like(x)], axis=1) @ inv.T
+        ends.append(c[:, :3] / c[:, 3:4])
+    return ends[0], ends[1] - ends[0]
+
+
+def vertex_normals(positions, triangles):
+    """Area-weighted unit vertex normals (zero for a vertex of no triangle)."""
+    p = np.asarray(positions, np.float64)
+    t = np.asarray(triangles, np.int64)
+    n = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
+    # bincount, not np.add.at: 0.34 s instead of 1.46 s for 1M triangles
+    out = np.stack([sum(np.bincount(t[:, k], weights=n[:, c], minlength=len(p)) for k in range(3))
+                    for c in range(3)], axis=1)
+    length = np.linalg.norm(out, axis=1, keepdims=True)
+    return (out / np.where(length > 0, length, 1.0)).astype(np.float32)
+
+
+def face_up(right_eye, left_eye, mouth):
+    """The face's up (not normalised): from the mouth to between the eyes."""
+    return (np.asarray(right_eye) + np.asarray(left_eye)) / 2 - np.asarray(mouth)
+
+
+def nearest_axis(v):
+    """The name of the axis (core.settings.UP_AXES) nearest to the direction v."""
+    return max(UP_AXES, key=lambda n: float(np.asarray(UP_AXES[n], np.float64) @ np.asarray(v, np.float64)))
+
+
+def on_axis(v):
+    """Whether the direction v is a coordinate axis (as the probe's six; to float precision)."""
+    v = np.asarray(v, np.float64)
+    return bool(np.allclose(v, UP_AXES[nearest_axis(v)], rtol=0.0, atol=1e-6))
+
+
+def same_camera(direction, up, other_direction, other_up):
+    """Whether two full views are rendered by the same camera (direction and camera up equal to
+    float precision): the same image."""
+    return bool(np.allclose(direction, other_direction, rtol=0.0, atol=1e-6) and
+                np.allclose(up, other_up, rtol=0.0, atol=1e-6))
+
+
+def smoothstep(x):
+    """3t^2 - 2t^3 of x clipped to 0..1, in x's own precision (float32 in, float32 out)."""
+    t = np.clip(x, 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
