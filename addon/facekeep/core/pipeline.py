@@ -24,6 +24,7 @@ import numpy as np
 
 from .detectors import LANDMARKS, Sources, detect_images
 from .errors import FaceKeepError
+from .evidence import Evidence
 from .geometry import (face_up, nearest_axis, on_axis, pixel_rays, robust_box, rotate, same_camera, smoothstep,
                        vertex_normals)
 from .results import CORE_LANDMARKS, EYES_AND_MOUTH, Metrics, Progress, Result
@@ -113,16 +114,35 @@ def shape_weights(fk, mesh, filtered, positions, settings):
     return smoothstep(np.asarray(w, np.float32)).astype(np.float32)
 
 
+def _of_evidence(name):
+    """An attribute of the current search's Evidence, read and written as the Detection's own."""
+    return property(lambda self: getattr(self.evidence, name), lambda self, value: setattr(self.evidence, name, value),
+                    doc=f"the current search's {name} (core.evidence.Evidence)")
+
+
 class Detection:
     """One detection run over a character.
 
     positions (V, 3) / triangles (T, 3): the character, world space, all objects combined.
     occ_positions / occ_triangles: every rendered surface (the character included).
+
+    What a search under one up axis finds lives in self.evidence (core.evidence.Evidence);
+    its fields read as the Detection's own attributes. A second search starts a fresh
+    Evidence, and the one that loses is simply dropped.
     """
+
+    settings = _of_evidence("settings")
+    scores = _of_evidence("scores")
+    boxes = _of_evidence("boxes")
+    views = _of_evidence("views")
+    active_passes = _of_evidence("active_passes")
+    up_found = _of_evidence("up_found")
+    warnings = _of_evidence("warnings")
+    probe_renders = _of_evidence("probe_renders")
 
     def __init__(self, settings, positions, triangles, occ_positions=None, occ_triangles=None, native=None,
                  detector=None):
-        self.settings = settings.validate()
+        self.evidence = Evidence(settings=settings.validate(), scores=np.zeros(0, np.float32))
         self.fk = native or load_native()
         self.timings = {k: 0.0 for k in ("prepare", "render", "detect", "score", "postprocess")}
         t = time.perf_counter()
@@ -166,11 +186,7 @@ class Detection:
         self.scores = np.zeros(len(positions), np.float32)
         self.source_names = getattr(self.detector, "names", None) or ["detector"]
         self.warnings += getattr(self.detector, "warnings", [])
-        self.boxes = []      # per box: dict(view, pass, cascade (source index), confidence, vertices)
-        self.views = []      # per rendered direction: dict(direction, kind, boxes)
         self.renders = 0
-        self.probe_renders = 0    # AUTO up axis: the probe's images
-        self.up_found = False     # AUTO found the up axis (else Z was assumed)
         self.probed = False       # AUTO: the six-view probe has run
         # AUTO up axis, until the probe has run: full views along a coordinate axis in the first
         # pass, {view index: (RenderedView, camera up)}; the probe renders the same six directions
@@ -671,10 +687,10 @@ class Detection:
         return faces
 
     def _forget_views(self):
-        """Drop what the views so far found (rendered with a wrong up axis)."""
-        self.probe_renders = self.renders  # every image so far went into finding the axis
-        self.boxes, self.views, self.axis_views = [], [], {}
-        self.scores = np.zeros(len(self.positions), np.float32)
+        """Drop what the views so far found (rendered with a wrong up axis): every image so far
+        went into finding the axis."""
+        self.evidence = self.evidence.fresh(probe_renders=self.renders)
+        self.axis_views = {}
 
     def _choose_up(self, renderer, progress):
         """AUTO up axis. Level 0 of the sampling with Z assumed comes first: when its boxes
@@ -754,14 +770,10 @@ class Detection:
             else:
                 axis = "Z"
             if axis is not None and axis != searched:
-                first = self._search_state()
-                first_result = (filtered, info)
-                before = self.renders
-                self._forget_views()
-                self.probe_renders = first["probe_renders"]
-                self.settings = dataclasses.replace(self.settings, up_axis=axis)
-                self.up_found = found_up
-                self.active_passes = first_passes
+                first, first_result, before = self.evidence, (filtered, info), self.renders
+                self.evidence = first.fresh(settings=dataclasses.replace(first.settings, up_axis=axis),
+                                            up_found=found_up, active_passes=first_passes)
+                self.axis_views = {}
                 progress[:] = [0, total]
                 filtered, info = yield from self._search(renderer, progress, 0)
                 found2, confidence2, _ = self._strength(filtered)
@@ -771,22 +783,13 @@ class Detection:
                     self.warnings.append(f"{doubt} under the up axis {searched}; under {axis}{source} "
                                          f"one at {confidence2:.2f}")
                 else:  # the first search is the report's; the second went into the axis question
-                    self.__dict__.update(first)
+                    self.evidence = first
                     filtered, info = first_result
-                    self.probe_renders = first["probe_renders"] + self.renders - before
+                    self.probe_renders += self.renders - before
                     self.warnings.append(f"{doubt} under the up axis {searched}; {axis}{source} was searched "
                                          f"too and found {'less' if found2 else 'none'}")
         self.result = self._finish(filtered, info)
         yield Progress(progress[1], progress[1], self.result.message)
-
-    # what one search under an up axis leaves (run() keeps the better of two searches)
-    SEARCH_STATE = ("boxes", "views", "scores", "settings", "up_found", "active_passes", "warnings",
-                    "probe_renders")
-
-    def _search_state(self):
-        state = {k: getattr(self, k) for k in self.SEARCH_STATE}
-        state["warnings"] = list(self.warnings)  # (the one list that is appended to in place)
-        return state
 
     def _looks_along_up(self, on_region):
         """Whether the face of these boxes (on the region, from _strength) looks nearer along
