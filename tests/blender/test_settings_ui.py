@@ -32,6 +32,29 @@ for f in panel_fields():
 fkt.check(bpy.context.scene.facekeep.to_settings() == Settings(),
           "the untouched panel gives the default settings")
 
+
+class _Layout:
+    """Stands in for a panel's layout and records the properties it draws."""
+    drawn = set()
+    use_property_split = False
+
+    def prop(self, data, name, **kw):
+        _Layout.drawn.add(name)
+
+    def __getattr__(self, name):  # column, row, box, label, operator, separator: all draw into this one
+        return lambda *a, **kw: self
+
+
+from facekeep.ui import panels  # noqa: E402
+props = bpy.context.scene.facekeep
+for sampling in ("FIXED", "DYNAMIC"):
+    for detector in [i.identifier for i in rna["detector"].enum_items]:
+        props.sampling, props.detector = sampling, detector
+        for panel in (panels.VIEW3D_PT_facekeep, panels.VIEW3D_PT_facekeep_settings):
+            panel.draw(type("P", (), {"layout": _Layout()})(), bpy.context)
+every = {p.identifier for p in rna if p.identifier not in ("rna_type", "name")}
+fkt.check(every <= _Layout.drawn, f"every panel setting has a widget (missing: {sorted(every - _Layout.drawn)})")
+
 # Add Decimate measures the height along the up axis the run found (AUTO), not along Z
 import json  # noqa: E402
 from facekeep.blender import write  # noqa: E402
