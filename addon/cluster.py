@@ -114,12 +114,11 @@ def run_task(spec):
 
 def parse(argv):
     from facekeep.core import batch
+    from facekeep.core.cluster import CLIENT_OPTIONS
     p = argparse.ArgumentParser(prog="facekeep-cluster", add_help=False)
     p.add_argument("command", nargs="?")
-    p.add_argument("--scheduler", default=None)
-    p.add_argument("--resume", action="store_true")
-    p.add_argument("--timeout", type=float, default=1800.0)
-    p.add_argument("--blender", default="blender")
+    for name, spec in CLIENT_OPTIONS:
+        p.add_argument(name, **spec)
     p.add_argument("-h", "--help", action="store_true")
     own, rest = p.parse_known_args(argv)
     if own.help:

@@ -151,7 +151,7 @@ def add_settings_options(p):
 
 def settings_from(args):
     s = Settings(**{f.name: getattr(args, f.name) for f in settings_fields() if f.metadata["cli"] is not False})
-    if getattr(args, "decimate", None):
+    if getattr(args, "decimate", None) is not None:  # --decimate RATIO: the setting's own range checks it
         s.decimate_ratio = args.decimate
     try:
         return s.validate()
@@ -204,8 +204,6 @@ def parse(argv):
             raise UsageError("--jobs must be >= 1")
         if (args.join or args.name) and len(args.inputs) != 1:
             raise UsageError("--join and --name take exactly one input")
-        if args.decimate is not None and not 0 < args.decimate <= 1:
-            raise UsageError("--decimate RATIO must be in (0, 1]")
         for path in args.inputs:
             if not path.lower().endswith(INPUT_EXTENSIONS):
                 raise UsageError(f"{path}: unsupported input type (use {', '.join(INPUT_EXTENSIONS)})")

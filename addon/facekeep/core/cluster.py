@@ -49,13 +49,24 @@ def blender_command(blender, cli):
     return [blender, "--background", "--factory-startup", "--disable-autoexec", "--python", cli]
 
 
+# The client's own options (addon/cluster.py builds its parser from these), and the local
+# batch's that a cluster run sets itself: none of them is passed on to the tasks
+CLIENT_OPTIONS = (
+    ("--scheduler", {"default": None, "help": "the Dask scheduler (tcp://HOST:PORT); none: a LocalCluster"}),
+    ("--resume", {"action": "store_true", "help": "skip inputs already done with the same content and options"}),
+    ("--timeout", {"type": float, "default": 1800.0, "help": "seconds one input may take"}),
+    ("--blender", {"default": "blender", "help": "the Blender the workers run"}),
+)
+SET_BY_THE_CLIENT = ("--output-dir", "--jobs", "--shard", "--join", "--name")
+
+
 def forwarded_options(argv):
     """The detect options to pass on to every task: everything after the inputs except the
     options the client itself handles."""
+    own = {name: 0 if spec.get("action") == "store_true" else 1 for name, spec in CLIENT_OPTIONS}
+    own.update({name: 1 for name in SET_BY_THE_CLIENT})
     out, skip = [], 0
-    own = {"--output-dir": 1, "--jobs": 1, "--shard": 1, "--scheduler": 1, "--timeout": 1, "--blender": 1,
-           "--resume": 0, "--join": 1, "--name": 1}
-    for i, a in enumerate(argv):
+    for a in argv:
         if skip:
             skip -= 1
             continue
