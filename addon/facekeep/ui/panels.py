@@ -60,10 +60,11 @@ class VIEW3D_PT_facekeep_settings(_FaceKeepPanel, bpy.types.Panel):
         props = context.scene.facekeep
         layout.use_property_split = True
         layout.prop(props, "engine")
+        from ..core.settings import PASSES
+        from .properties import CASCADE_FILES, cascade_property
         col = layout.column(heading="Passes", align=True)
-        col.prop(props, "pass_realistic")
-        col.prop(props, "pass_shading")
-        col.prop(props, "pass_occlusion")
+        for p in PASSES:
+            col.prop(props, "pass_" + p)
         layout.prop(props, "sampling")
         if props.sampling == "FIXED":
             layout.prop(props, "n_long")
@@ -80,8 +81,8 @@ class VIEW3D_PT_facekeep_settings(_FaceKeepPanel, bpy.types.Panel):
             path, message = model_status()
             layout.label(text=message, icon='CHECKMARK' if path else 'ERROR')
         col = layout.column(heading="Cascades", align=True)
-        for name in ("cascade_alt2", "cascade_lbp_improved", "cascade_default", "cascade_alt", "cascade_lbp"):
-            col.prop(props, name)
+        for key in CASCADE_FILES:
+            col.prop(props, cascade_property(key))
         layout.prop(props, "importance")
 
 

@@ -4,13 +4,24 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, St
 
 from ..core.settings import PASSES, Settings, panel_fields
 
+# The cascades the panel offers as check boxes: key -> (file, label); the property is
+# cascade_property(key); the panel draws one box per entry and the settings list the chosen
+# ones in this order
 CASCADE_FILES = {
-    "ALT2": "haarcascades/haarcascade_frontalface_alt2.xml",
-    "DEFAULT": "haarcascades/haarcascade_frontalface_default.xml",
-    "ALT": "haarcascades/haarcascade_frontalface_alt.xml",
-    "LBP_IMPROVED": "lbpcascades/lbpcascade_frontalface_improved.xml",
-    "LBP": "lbpcascades/lbpcascade_frontalface.xml",
+    "ALT2": ("haarcascades/haarcascade_frontalface_alt2.xml", "Haar alt2"),
+    "DEFAULT": ("haarcascades/haarcascade_frontalface_default.xml", "Haar default"),
+    "ALT": ("haarcascades/haarcascade_frontalface_alt.xml", "Haar alt"),
+    "LBP_IMPROVED": ("lbpcascades/lbpcascade_frontalface_improved.xml", "LBP improved"),
+    "LBP": ("lbpcascades/lbpcascade_frontalface.xml", "LBP"),
 }
+# The passes (core.settings.PASSES) as check boxes: "pass_" + name -> (label, description)
+PASS_LABELS = {"realistic": ("Realistic", "Render with materials and textures"),
+               "shading": ("Shading", "Render the untextured grey model with studio light"),
+               "occlusion": ("Occlusion", "Render ambient occlusion only (Cycles, slower)")}
+
+
+def cascade_property(key):
+    return "cascade_" + key.lower()
 
 
 # How the panel presents some choices and values (names and ranges come from core/settings.py)
@@ -50,15 +61,10 @@ class FaceKeepSettings(bpy.types.PropertyGroup):
     passes and cascades as check boxes and the character scope."""
     __annotations__ = {
         **{f.name: _property(f) for f in panel_fields()},
-        "pass_realistic": BoolProperty(name="Realistic", default="realistic" in Settings().passes,
-                                       description="Render with materials and textures"),
-        "pass_shading": BoolProperty(name="Shading", default="shading" in Settings().passes,
-                                     description="Render the untextured grey model with studio light"),
-        "pass_occlusion": BoolProperty(name="Occlusion", default="occlusion" in Settings().passes,
-                                       description="Render ambient occlusion only (Cycles, slower)"),
-        **{"cascade_" + key.lower(): BoolProperty(name=label, default=CASCADE_FILES[key] in Settings().cascades)
-           for key, label in (("ALT2", "Haar alt2"), ("DEFAULT", "Haar default"), ("ALT", "Haar alt"),
-                              ("LBP_IMPROVED", "LBP improved"), ("LBP", "LBP"))},
+        **{"pass_" + p: BoolProperty(name=PASS_LABELS[p][0], default=p in Settings().passes,
+                                     description=PASS_LABELS[p][1]) for p in PASSES},
+        **{cascade_property(key): BoolProperty(name=label, default=path in Settings().cascades)
+           for key, (path, label) in CASCADE_FILES.items()},
         "lod_ratios": StringProperty(
             name="LOD Ratios", default="0.5,0.25,0.1",
             description="Make LODs: the share of the triangles each LOD keeps, comma-separated; "
@@ -71,8 +77,7 @@ class FaceKeepSettings(bpy.types.PropertyGroup):
     }
 
     def to_settings(self, prefs=None):
-        cascades = tuple(path for key, path in CASCADE_FILES.items()
-                         if getattr(self, "cascade_" + key.lower()))
+        cascades = tuple(path for key, (path, _) in CASCADE_FILES.items() if getattr(self, cascade_property(key)))
         passes = tuple(p for p in PASSES if getattr(self, "pass_" + p))
         return Settings(**{f.name: _value(f, getattr(self, f.name)) for f in panel_fields()}, passes=passes,
                         cascades=cascades, cascade_dir=(prefs.cascade_dir if prefs else ""))
