@@ -25,9 +25,10 @@ import numpy as np
 from .detectors import LANDMARKS, Sources, detect_images
 from .errors import FaceKeepError
 from .evidence import Evidence
-from .geometry import (face_up, nearest_axis, on_axis, pixel_rays, robust_box, rotate, same_camera, smoothstep,
+from .geometry import (face_up, nearest_axis, on_axis, pixel_rays, robust_box, same_camera, smoothstep,
                        vertex_normals)
 from .results import CORE_LANDMARKS, EYES_AND_MOUTH, Metrics, Progress, Result
+from . import views as view_plan
 
 
 def load_native():
@@ -38,13 +39,6 @@ def load_native():
     return native
 
 
-# Level 0 of the geosphere holds the two poles, which look straight down on the head (or up
-# from the feet): directions within ~8 degrees of the up axis are dropped.
-POLE_COSINE = 0.99
-# Close-up offsets (yaw, pitch in degrees) around the direction the face was seen from, in
-# order of use: the cascades find the samples' faces from 0 to +-45 degrees of yaw (the weakest,
-# the UFO:AI female head, to +-20) and at smaller pitch (shared/assets/SOURCES.md).
-REFINE_OFFSETS = ((0, 0), (25, 0), (-25, 0), (0, 20), (0, -20), (45, 0), (-45, 0), (0, 35), (0, -35))
 # Confidence is full once boxes from this many distinct sampling directions land on the face
 # region. One frontal view gives 3-4 boxes (cascades x passes) from one direction, so the count
 # is of directions; 3 was chosen with the 0.25 threshold on the issue-4 samples (weakest real
@@ -202,18 +196,8 @@ class Detection:
     # -- planning -------------------------------------------------------------------------
 
     def levels(self):
-        """Lists of view directions, rendered level by level."""
-        s, fk = self.settings, self.fk
-        if s.sampling == "FIXED":
-            return [fk.latlong_directions(s.n_long, s.n_lat, up=s.up)]
-        up = np.asarray(s.up, np.float32)
-        out = []
-        for level in range(s.max_level + 1):
-            d = fk.geosphere_directions(level, up=up)
-            if level == 0:  # the poles look straight down/up on the head: useless
-                d = d[np.abs(d @ up) < POLE_COSINE]
-            out.append(d)
-        return out
+        """Lists of view directions, rendered level by level (core.views.sampling_levels)."""
+        return view_plan.sampling_levels(self.fk, self.settings)
 
     # -- one view -------------------------------------------------------------------------
 
@@ -418,16 +402,7 @@ class Detection:
             acc = np.sum([self.views[b["view"]]["direction"] for b in on_region], axis=0) if on_region else np.zeros(3)
         if np.linalg.norm(acc) < 1e-6:
             return []
-        f = acc / np.linalg.norm(acc)
-        side = np.cross(up, f)
-        if np.linalg.norm(side) < 1e-6:
-            side = np.array([1.0, 0, 0])
-        side /= np.linalg.norm(side)
-        dirs = []
-        for yaw, pitch in REFINE_OFFSETS[: self.settings.refine_views]:
-            d = rotate(rotate(f, up, yaw), side, pitch)
-            dirs.append(d / np.linalg.norm(d))
-        return dirs
+        return view_plan.closeup_directions(acc / np.linalg.norm(acc), up, self.settings.refine_views)
 
     def _agreement(self, region):
         """Confidence from agreement: which boxes and directions put score on the region, and,
@@ -605,28 +580,27 @@ class Detection:
         if detector is None:
             return None, 0
         pass_name = self.settings.passes[0]  # the pass every view renders
-        views = []  # per direction: (it, camera up, RenderedView, faces already known, turns to search)
+        shots = []  # per direction: (it, camera up, RenderedView, faces already known, turns to search)
         # the upright turn's boxes are what the sampling views' detector would find when it is
         # the same one (HYBRID and CNN: BlazeFace alone in those views)
         same_detector = _sources(detector) == _sources(self.detector)
         self.probe_views = []
         t = time.perf_counter()
-        for d in np.vstack([np.eye(3), -np.eye(3)]):
-            cam_up = (0.0, 1.0, 0.0) if abs(d[2]) > 0.5 else (0.0, 0.0, 1.0)
+        for d, cam_up in view_plan.probe_cameras():
             seen = self._axis_view(d, cam_up)
             if seen is None:
-                views.append((d, cam_up, renderer.render(d, pass_name, None, up=cam_up), [], range(4)))
+                shots.append((d, cam_up, renderer.render(d, pass_name, None, up=cam_up), [], range(4)))
                 renders += 1
                 continue
             # a sampling view showed this already: its image, and its boxes as the first turn
             index, rv = seen
             known = self._box_faces(b for b in self.boxes if b["view"] == index and b["pass"] == pass_name)
-            views.append((d, cam_up, rv, known, range(1, 4)))
+            shots.append((d, cam_up, rv, known, range(1, 4)))
         self.timings["render"] += time.perf_counter() - t
         t = time.perf_counter()
         turned = iter(detect_images(detector, (np.ascontiguousarray(np.rot90(rv.image, k))
-                                               for _, _, rv, _, turns in views for k in turns)))
-        for d, cam_up, rv, known, turns in views:
+                                               for _, _, rv, _, turns in shots for k in turns)))
+        for d, cam_up, rv, known, turns in shots:
             faces += known
             h, w = rv.image.shape[:2]
             for k in turns:
@@ -833,8 +807,7 @@ class Detection:
         # the face region from the sampling views; close-ups (if any) then re-estimate the total
         filtered, info = self._timed_region()
         up = np.asarray(s.up, np.float64)
-        h = self.frame_points @ up
-        top_level = h.min() + (1.0 - s.head_fraction) * (h.max() - h.min())
+        h, top_level = view_plan.head_level(self.frame_points, up, s.head_fraction)
         region = filtered > 0
         # the face found so far lies below the top of the model (a model that is a head: its
         # top is the crown, and views of it would cut the face off and count as directions
@@ -845,7 +818,7 @@ class Detection:
             # little agreement: the face may be too small in full-body frames (Sydney: 20-50 px
             # at 512²); frame the top of the model, where a head is, from around it
             top = self.frame_points[h >= top_level]
-            dirs = self.fk.latlong_directions(8, 1, up=s.up)
+            dirs = view_plan.head_directions(self.fk, s.up)
             progress[1] = progress[0] + len(dirs) * per_view + refine_renders
             yield from self._views(renderer, dirs, "sampling", top, "head view", progress)
             filtered, info = self._timed_region()
