@@ -25,9 +25,10 @@ import numpy as np
 from .detectors import LANDMARKS, Sources, detect_images
 from .errors import FaceKeepError
 from .evidence import Evidence
-from .geometry import (face_up, nearest_axis, on_axis, pixel_rays, robust_box, same_camera, smoothstep,
+from .geometry import (nearest_axis, on_axis, pixel_rays, robust_box, same_camera, smoothstep,
                        vertex_normals)
 from .results import CORE_LANDMARKS, EYES_AND_MOUTH, Metrics, Progress, Result
+from . import up_axis
 from . import views as view_plan
 
 
@@ -62,27 +63,6 @@ VIEWS_AT_ONCE = 2
 # Occluders (other scene objects) may be larger than the character (a floor), but none that
 # lies a hundred character sizes away can hide any of it: their coordinates are clamped there.
 OCCLUDER_REACH = 100.0
-
-
-def _sources(detector):
-    """Which sources a detector runs (core.detectors.Sources: their indices), to tell whether
-    two detectors find the same boxes."""
-    parts = getattr(detector, "parts", None)
-    return [first for first, _ in parts] if parts is not None else detector
-
-
-def vote_axis(faces):
-    """The up axis that faces vote for, or None: each (score, mouth -> between the eyes) votes
-    its score for the axis nearest to its direction. A vote, not the best face: a face-like
-    emblem painted sideways on a back (OpenArena's sarge) gave the best box and said X, then -X
-    from the next direction, while the helmet's front and most of the score said Z; seen from
-    above, a lying kyonshi's painted face scored 0.80 both upright and upside down."""
-    votes = {}
-    for score, up in faces:
-        if np.linalg.norm(up) > 0:
-            axis = nearest_axis(up)
-            votes[axis] = votes.get(axis, 0.0) + float(score)
-    return max(votes, key=votes.get) if votes else None
 
 
 def shape_weights(fk, mesh, filtered, positions, settings):
@@ -569,61 +549,25 @@ class Detection:
             yield Progress(progress[0], progress[1], f"{extra[0]} pass {len(self.boxes)} boxes")
 
     def _probe_up(self, renderer):
-        """AUTO up axis: render the character from the six axis directions, search each image
-        at four quarter turns with the detector's landmarks, cast every face's eyes and mouth
-        onto the surface, and take the axis they vote for (vote_axis). A view that level 0
-        rendered already (axis_views) is not rendered again, and its boxes are the upright
-        turn's; the images rendered here are kept for the search under the axis found
-        (probe_views). Returns (axis name or None, renders)."""
-        faces, renders = [], 0
+        """AUTO up axis: the six-view probe (core.up_axis.probe), taking the level-0 views that
+        showed the same (axis_views) instead of rendering them again, and keeping its own images
+        for the search under the axis found (probe_views). Returns (axis name or None, renders)."""
         detector = getattr(self.detector, "landmark_detector", self.detector)
         if detector is None:
             return None, 0
         pass_name = self.settings.passes[0]  # the pass every view renders
-        shots = []  # per direction: (it, camera up, RenderedView, faces already known, turns to search)
-        # the upright turn's boxes are what the sampling views' detector would find when it is
-        # the same one (HYBRID and CNN: BlazeFace alone in those views)
-        same_detector = _sources(detector) == _sources(self.detector)
-        self.probe_views = []
-        t = time.perf_counter()
-        for d, cam_up in view_plan.probe_cameras():
-            seen = self._axis_view(d, cam_up)
-            if seen is None:
-                shots.append((d, cam_up, renderer.render(d, pass_name, None, up=cam_up), [], range(4)))
-                renders += 1
-                continue
-            # a sampling view showed this already: its image, and its boxes as the first turn
-            index, rv = seen
-            known = self._box_faces(b for b in self.boxes if b["view"] == index and b["pass"] == pass_name)
-            shots.append((d, cam_up, rv, known, range(1, 4)))
-        self.timings["render"] += time.perf_counter() - t
-        t = time.perf_counter()
-        turned = iter(detect_images(detector, (np.ascontiguousarray(np.rot90(rv.image, k))
-                                               for _, _, rv, _, turns in shots for k in turns)))
-        for d, cam_up, rv, known, turns in shots:
-            faces += known
-            h, w = rv.image.shape[:2]
-            for k in turns:
-                found = next(turned)
-                if k == 0:  # (rendered here)
-                    self.probe_views.append((d, cam_up, rv, found if same_detector else None))
-                marks = getattr(found, "landmarks", None)
-                if marks is None:
-                    continue
-                for box, pts in zip(found.boxes, marks):
-                    if not np.isfinite(pts).all():
-                        continue
-                    pts = pts[list(EYES_AND_MOUTH)].astype(np.float64)  # back to this image's pixels
-                    for _ in range(k):
-                        pts = np.stack([w - pts[:, 1], pts[:, 0]], axis=1)
-                    origins, dirs = pixel_rays(rv.view, rv.projection, w, h, pts)
-                    hit, _ = self.occluders.intersect(origins.astype(np.float32), dirs.astype(np.float32))
-                    if not np.isfinite(hit).all():
-                        continue
-                    p3 = origins + hit[:, None] * dirs
-                    faces.append((float(box[4]), face_up(p3[0], p3[1], p3[2])))
-        self.timings["detect"] += time.perf_counter() - t
-        return vote_axis(faces), renders
+
+        def seen(direction, cam_up):
+            hit = self._axis_view(direction, cam_up)
+            if hit is None:
+                return None
+            index, rv = hit
+            return rv, up_axis.box_faces(b for b in self.boxes if b["view"] == index and b["pass"] == pass_name)
+        found = up_axis.probe(renderer, detector, self.detector, self.occluders, pass_name, seen)
+        self.probe_views = found.images
+        self.timings["render"] += found.render_seconds
+        self.timings["detect"] += found.detect_seconds
+        return found.axis, found.renders
 
     def _take_probe_view(self, record, pass_name):
         """(RenderedView, boxes or None) of the probe's image of this view, taken out of
@@ -646,19 +590,8 @@ class Detection:
         return None
 
     def _axis_from_boxes(self):
-        """The axis the boxes so far vote for (vote_axis), or None."""
-        return vote_axis(self._box_faces(self.boxes))
-
-    @staticmethod
-    def _box_faces(boxes):
-        """(score, face_up) of each box whose eyes and mouth landed on the surface: vote_axis's
-        input."""
-        faces = []
-        for b in boxes:
-            k = [b["marks"].get(i) for i in (0, 1, 3)]
-            if all(p is not None for p in k):
-                faces.append((b["neighbors"], face_up(*k)))
-        return faces
+        """The axis the boxes so far vote for (core.up_axis.vote_axis), or None."""
+        return up_axis.vote_axis(up_axis.box_faces(self.boxes))
 
     def _forget_views(self):
         """Drop what the views so far found (rendered with a wrong up axis): every image so far
