@@ -10,6 +10,8 @@ endif()
 message(STATUS "FaceKeep: Embree ${embree_VERSION} (API ${FACEKEEP_EMBREE})")
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(Threads REQUIRED)
+# header-only; declared so that a GLM outside the system include path is found too
+find_package(glm CONFIG REQUIRED)
 
 set(FACEKEEP_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 if(FACEKEEP_WERROR)
@@ -29,7 +31,7 @@ add_library(facekeep_core STATIC
   src/simplify.cpp)
 target_include_directories(facekeep_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(facekeep_core PUBLIC ${OpenCV_LIBS} PRIVATE embree OpenMP::OpenMP_CXX Threads::Threads)
+target_link_libraries(facekeep_core PUBLIC ${OpenCV_LIBS} PRIVATE embree glm::glm OpenMP::OpenMP_CXX Threads::Threads)
 target_compile_options(facekeep_core PRIVATE ${FACEKEEP_WARNINGS})
 target_compile_definitions(facekeep_core PRIVATE FACEKEEP_EMBREE=${FACEKEEP_EMBREE})
 

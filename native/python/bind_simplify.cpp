@@ -56,7 +56,7 @@ void bind_simplify(py::module_& m) {
             [](const BoundResult& r) {
                 py::array_t<std::int32_t> out(static_cast<py::ssize_t>(r.resample_triangle.size()));
                 std::transform(r.resample_triangle.begin(), r.resample_triangle.end(), out.mutable_data(),
-                               [](std::uint32_t t) { return t == 0xffffffffu ? -1 : static_cast<std::int32_t>(t); });
+                               [](std::uint32_t t) { return t == kNone ? -1 : static_cast<std::int32_t>(t); });
                 return out;
             },
             "int32[V]: for a vertex that moved, the input triangle (in its own chart: UV island) nearest its new "

@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -47,6 +49,16 @@ inline void require_non_negative(const char* name, const float* values, std::siz
     require_finite(name, values, n, 1);
     for (std::size_t i = 0; i < n; ++i)
         if (values[i] < 0.0f) fail(name, "[", i, "] = ", values[i], " is negative; scores must be finite and >= 0");
+}
+
+// Every triangle corner indexes one of vertex_count vertices (which 32-bit indices can address).
+inline void require_triangles(const std::uint32_t* triangles, std::size_t triangle_count, std::size_t vertex_count) {
+    if (vertex_count >= std::numeric_limits<std::uint32_t>::max())
+        fail("positions has ", vertex_count, " rows, more than 32-bit indices can address");
+    for (std::size_t i = 0; i < 3 * triangle_count; ++i)
+        if (triangles[i] >= vertex_count)
+            fail("triangles[", i / 3, ", ", i % 3, "] = ", triangles[i], " is out of range for ", vertex_count,
+                 " vertices");
 }
 
 // Iteration counts of the per-vertex stages: every stage costs O(V) per iteration.

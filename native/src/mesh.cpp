@@ -221,15 +221,10 @@ Mesh::Mesh(const float* positions, std::size_t vertex_count, const std::uint32_t
     using detail::fail;
     // check the input
     if (vertex_count == 0) fail("positions is empty: a mesh needs at least one vertex");
-    if (vertex_count >= std::numeric_limits<std::uint32_t>::max())
-        fail("positions has ", vertex_count, " rows, more than 32-bit indices can address");
     if (!std::isfinite(weld_tolerance) || weld_tolerance < 0.0f)
         fail("weld_tolerance must be a finite value >= 0, got ", weld_tolerance);
     detail::require_coordinates("positions", positions, 3 * vertex_count);
-    for (std::size_t i = 0; i < 3 * triangle_count; ++i)
-        if (triangles[i] >= vertex_count)
-            fail("triangles[", i / 3, ", ", i % 3, "] = ", triangles[i], " is out of range for ", vertex_count,
-                 " vertices");
+    detail::require_triangles(triangles, triangle_count, vertex_count);
     positions_.assign(positions, positions + 3 * vertex_count);
     triangles_.assign(triangles, triangles + 3 * triangle_count);
 

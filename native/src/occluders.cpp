@@ -83,13 +83,8 @@ Occluders::Occluders(const float* positions, std::size_t vertex_count, const std
     using detail::fail;
     if (vertex_count == 0) fail("positions is empty: occluders need at least one vertex");
     if (triangle_count == 0) fail("triangles is empty: occluders need at least one triangle");
-    if (vertex_count >= std::numeric_limits<std::uint32_t>::max())
-        fail("positions has ", vertex_count, " rows, more than 32-bit indices can address");
     detail::require_coordinates("positions", positions, 3 * vertex_count);
-    for (std::size_t i = 0; i < 3 * triangle_count; ++i)
-        if (triangles[i] >= vertex_count)
-            fail("triangles[", i / 3, ", ", i % 3, "] = ", triangles[i], " is out of range for ", vertex_count,
-                 " vertices");
+    detail::require_triangles(triangles, triangle_count, vertex_count);
 
     Impl& im = *impl_;
     im.device = rtcNewDevice(nullptr);

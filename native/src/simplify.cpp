@@ -157,13 +157,13 @@ Quadric sum(const Quadric& a, const Quadric& b) {
 // kept, so a node's key is updated in place: one entry per node, never a stale one.
 class NodeHeap {
 public:
-    explicit NodeHeap(std::size_t n) : place_(n, kAbsent) {}
+    explicit NodeHeap(std::size_t n) : place_(n, kNone) {}
     bool empty() const { return items_.empty(); }
-    bool contains(std::uint32_t node) const { return place_[node] != kAbsent; }
+    bool contains(std::uint32_t node) const { return place_[node] != kNone; }
     std::uint32_t top() const { return items_[0].node; }
     float key(std::uint32_t node) const { return items_[place_[node]].key; }  // node must be in the heap
     void set(std::uint32_t node, float key) {
-        if (place_[node] == kAbsent) {
+        if (place_[node] == kNone) {
             place_[node] = static_cast<std::uint32_t>(items_.size());
             items_.push_back({key, node});
             up(place_[node]);
@@ -178,8 +178,8 @@ public:
     }
     void remove(std::uint32_t node) {
         const std::uint32_t i = place_[node];
-        if (i == kAbsent) return;
-        place_[node] = kAbsent;
+        if (i == kNone) return;
+        place_[node] = kNone;
         const Item last = items_.back();
         items_.pop_back();
         if (i == items_.size()) return;
@@ -194,7 +194,6 @@ private:
         float key;
         std::uint32_t node;
     };
-    static constexpr std::uint32_t kAbsent = 0xffffffffu;
     // equal keys: the lower node first, so a run's result does not depend on the heap's history
     static bool before(const Item& a, const Item& b) { return a.key < b.key || (a.key == b.key && a.node < b.node); }
     void put(std::uint32_t i, const Item& it) {
@@ -1129,7 +1128,6 @@ private:
     std::vector<std::vector<std::uint32_t>> node_tris_;
     // collapses found not allowed, per node, until its neighbourhood changes: a linked list in
     // one pool (blocks are rare; a vector per node cost 24 bytes and a page fault per 170 nodes)
-    static constexpr std::uint32_t kNone = 0xffffffffu;
     struct Blocked {
         std::uint32_t target, next;
     };
@@ -1168,10 +1166,7 @@ SimplifyResult simplify(const float* positions, std::size_t vertex_count, const 
                         std::size_t triangle_count, const float* importance, const SimplifyOptions& options) {
     using detail::fail;
     if (vertex_count == 0) fail("positions is empty: a mesh needs at least one vertex");
-    for (std::size_t i = 0; i < 3 * triangle_count; ++i)
-        if (triangles[i] >= vertex_count)
-            fail("triangles[", i / 3, ", ", i % 3, "] = ", triangles[i], " is out of range for ", vertex_count,
-                 " vertices");
+    detail::require_triangles(triangles, triangle_count, vertex_count);
     if (importance) {
         detail::require_finite("importance", importance, vertex_count, 1);
         for (std::size_t i = 0; i < vertex_count; ++i)

@@ -176,7 +176,7 @@ TEST(Simplify, MovedVerticesSayWhereTheirCornerDataIsNow) {
         const auto now = at(r, v);
         const std::uint32_t t = r.resample_triangle[v];
         if (now == was) {
-            EXPECT_EQ(t, 0xffffffffu) << "vertex " << v << " did not move";
+            EXPECT_EQ(t, kNone) << "vertex " << v << " did not move";
             continue;
         }
         ++moved;
@@ -202,7 +202,7 @@ TEST(Simplify, MovedVerticesSayWhereTheirCornerDataIsNow) {
     EXPECT_GT(moved, 0u);
     EXPECT_GT(seam_moved, 0u);  // the seam's left copies moved too: their reads stay on the left
     auto kept = run(g, 40, nullptr, 0.0f, true);
-    for (std::uint32_t t : kept.resample_triangle) EXPECT_EQ(t, 0xffffffffu);
+    for (std::uint32_t t : kept.resample_triangle) EXPECT_EQ(t, kNone);
 }
 
 // Two equal bumps on a grid, one of them important: at a third of the triangles the

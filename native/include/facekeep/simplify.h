@@ -31,6 +31,10 @@
 
 namespace facekeep {
 
+// "No vertex / triangle / node": the value of resample_triangle for a vertex that did not move,
+// and the simplifier's own marker for an empty slot.
+constexpr std::uint32_t kNone = 0xffffffffu;
+
 struct SimplifyOptions {
     // Stop once at most this many triangles remain (0: as far as the constraints allow).
     std::size_t target_triangles = 0;
