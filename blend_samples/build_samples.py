@@ -256,5 +256,5 @@ def main():
         sys.exit(1)
 
 
-if __name__ == "__main__":  # scripts/bench_heldout.py imports the builders
+if __name__ == "__main__":  # blend_samples/build_heldout.py imports the builders
     main()

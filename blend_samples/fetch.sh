@@ -4,7 +4,7 @@
 # Only what is missing is fetched. Usage: bash blend_samples/fetch.sh [all|core|heldout]
 #   core:    the MakeHuman body, the MORSE victim and Mr. Fixit (what the tests need)
 #   all:     every sample in manifest.json (default)
-#   heldout: all, plus OpenArena's players for scripts/bench_heldout.py (about 120 MB)
+#   heldout: all, plus OpenArena's players for blend_samples/build_heldout.py (about 120 MB)
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 src=${FACEKEEP_SAMPLES_SRC:-$here/cache/src}

@@ -57,13 +57,13 @@ if(FACEKEEP_BUILD_PYTHON)
                                            LIBRARY_OUTPUT_DIRECTORY_DEBUG ${FACEKEEP_ADDON_DIR})
   message(STATUS "FaceKeep: _native for ${Python_EXECUTABLE} (${Python_VERSION}) -> ${FACEKEEP_ADDON_DIR}")
 
-  # self-contained (scripts/bundle_libs.py): after every link the libraries the module loads
+  # self-contained (scripts/build/bundle_libs.py): after every link the libraries the module loads
   # beyond glibc are copied next to it into libs_cpXY/ with $ORIGIN run paths, so the zip
   # works on a machine without Debian's OpenCV and Embree
   find_program(FACEKEEP_PATCHELF patchelf)
   if(FACEKEEP_PATCHELF)
     add_custom_command(TARGET _native POST_BUILD
-      COMMAND ${Python_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/bundle_libs.py $<TARGET_FILE:_native>
+      COMMAND ${Python_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/build/bundle_libs.py $<TARGET_FILE:_native>
       VERBATIM)
   else()
     message(WARNING "FaceKeep: patchelf not found: the module will need the system's OpenCV and Embree")
@@ -73,7 +73,7 @@ if(FACEKEEP_BUILD_PYTHON)
   set(FACEKEEP_ZIP ${PROJECT_BINARY_DIR}/facekeep-addon-${PROJECT_VERSION}.zip)
   # (a custom target is always out of date: the zip is re-made on every build)
   add_custom_target(addon_zip ALL
-    COMMAND ${Python_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/make_zip.py ${FACEKEEP_ADDON_DIR} ${FACEKEEP_ZIP}
+    COMMAND ${Python_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/build/make_zip.py ${FACEKEEP_ADDON_DIR} ${FACEKEEP_ZIP}
     DEPENDS _native
     VERBATIM)
 endif()

@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-out}
 
-bash scripts/deps.sh
+bash scripts/build/deps.sh
 bash scripts/build.sh >/dev/null
 bash blend_samples/fetch.sh core
 blender --background --factory-startup --python-exit-code 1 --python blend_samples/build_samples.py -- \

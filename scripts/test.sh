@@ -5,7 +5,7 @@
 set -uo pipefail
 cd "$(dirname "$0")/.."
 
-bash scripts/deps.sh || exit 1
+bash scripts/build/deps.sh || exit 1
 bash scripts/build.sh || exit 1
 
 status=0

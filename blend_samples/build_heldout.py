@@ -1,6 +1,6 @@
 """Detection on characters no constant was chosen on (a benchmark, not a test):
 
-    blender -b --factory-startup --python scripts/bench_heldout.py -- [--family ufoai|openarena|all]
+    blender -b --factory-startup --python blend_samples/build_heldout.py -- [--family ufoai|openarena|all]
         [--out DIR] [--limit N] [--set name=value ...] [--variants yaw90,lying,cm]
 
 Two held-out families, built as the samples are (+Z up, face toward -Y) into

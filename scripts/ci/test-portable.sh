@@ -4,10 +4,10 @@
 # in FACEKEEP_BARE_ROOT, default /var/cache/facekeep/bare-SUITE) gets the zip unpacked, then
 # `import facekeep._native` and a BlazeFace detection on the fixture image must give the one
 # MakeHuman face (the model files travel in the zip too).
-#   bash scripts/test-portable.sh [ZIP] [SUITE]    (SUITE: bookworm for cp311, trixie for cp313)
+#   bash scripts/ci/test-portable.sh [ZIP] [SUITE]    (SUITE: bookworm for cp311, trixie for cp313)
 # Needs root (debootstrap, chroot). Exit status non-zero when anything fails.
 set -uo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 ZIP=${1:-$(ls -t build/facekeep-addon-*.zip 2>/dev/null | head -1)}
 SUITE=${2:-bookworm}
 ROOT=${FACEKEEP_BARE_ROOT:-/var/cache/facekeep/bare-$SUITE}

@@ -4,7 +4,7 @@ need) is copied next to it into libs_<abi>/ (one folder per Python ABI: cp311 an
 bring different library versions), and run paths are set to $ORIGIN so that the module
 finds them there and they find each other, on a machine without Debian's libraries.
 
-    python3 scripts/bundle_libs.py MODULE.so     (needs ldd and patchelf)
+    python3 scripts/build/bundle_libs.py MODULE.so     (needs ldd and patchelf)
 
 Prints the newest glibc symbol version the module and its libraries need: the oldest glibc
 a machine must have to load it.

@@ -8,7 +8,7 @@
 # and tests/blender/run.sh inside the root (the samples the host built are shared).
 # Exit status non-zero when anything fails.
 set -uo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 REPO=$(pwd)
 ROOT=${FACEKEEP_TRIXIE_ROOT:-/var/cache/facekeep/trixie}
 MIRROR=${FACEKEEP_DEBIAN_MIRROR:-http://deb.debian.org/debian}
@@ -84,6 +84,6 @@ status=$?
 cleanup
 mounted=()
 echo "== the zip's cp313 core in a bare Debian 13 root (no OpenCV, no Embree)"
-bash scripts/test-portable.sh "$(ls -t build-trixie/facekeep-addon-*.zip | head -1)" trixie || status=1
+bash scripts/ci/test-portable.sh "$(ls -t build-trixie/facekeep-addon-*.zip | head -1)" trixie || status=1
 echo "test-blender4: $(( $(date +%s) - t0 )) s in all, status $status"
 exit $status

@@ -1,6 +1,6 @@
 """The LOD simplifier's importance curve swept (a benchmark, not a test):
 
-    blender -b --factory-startup --python scripts/sweep_importance.py -- [--ratios 0.1] \
+    blender -b --factory-startup --python scripts/bench/sweep_importance.py -- [--ratios 0.1] \
         [--config NAME=VALUE,NAME=VALUE ...] [--json OUT] SAMPLE ...
 
 Each --config sets constants of facekeep.core.lod (IMPORTANCE_FACTOR, FACE_COST, HEAD_COST,
@@ -17,7 +17,7 @@ import json
 import os
 import sys
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 sys.path.insert(0, os.path.join(ROOT, "addon"))
 
 from facekeep.blender import evaluate  # noqa: E402

@@ -2,7 +2,7 @@
 scheduler with N single-slot workers on this machine (the same total slots), what --resume
 saves, and the scheduler's own overhead per task (a round trip of an empty task).
 
-    /usr/bin/python3 scripts/bench_cluster.py [--slots 2] [--repeat 1] [detect options]
+    /usr/bin/python3 scripts/bench/bench_cluster.py [--slots 2] [--repeat 1] [detect options]
 
 Prints one table (seconds); numbers, not a test.
 """
@@ -16,7 +16,7 @@ import sys
 import tempfile
 import time
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 SAMPLES = os.path.join(ROOT, "blend_samples", "cache")
 BLENDER = [os.environ.get("BLENDER", "blender"), "--background", "--factory-startup", "--disable-autoexec",
            "--python", os.path.join(ROOT, "addon", "cli.py"), "--"]

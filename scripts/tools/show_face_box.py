@@ -1,6 +1,6 @@
 """A sample's ground-truth face box and the detection's weights, drawn (a check, not a test):
 
-    blender -b --factory-startup --python scripts/show_face_box.py -- SAMPLE [--out PNG] [--no-detect]
+    blender -b --factory-startup --python scripts/tools/show_face_box.py -- SAMPLE [--out PNG] [--no-detect]
 
 Renders the sample's face from the front (orthographic, flat-lit texture, the manifest's box
 and some of the head around it), outlines the box (yellow) and marks every vertex position in
@@ -18,7 +18,7 @@ import mathutils
 import numpy as np
 from bpy_extras.object_utils import world_to_camera_view
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 sys.path.insert(0, os.path.join(ROOT, "addon"))
 
 from facekeep.blender import scene_io, write  # noqa: E402

@@ -1,6 +1,6 @@
 """The whole `detect` command per sample, as a user runs it (a benchmark, not a test):
 
-    /usr/bin/python3 scripts/bench_wall.py [--repeat 3] [--blender blender] [--json OUT] [SAMPLE ...] [-- detect options]
+    /usr/bin/python3 scripts/bench/bench_wall.py [--repeat 3] [--blender blender] [--json OUT] [SAMPLE ...] [-- detect options]
 
 Each repetition starts `blender --background ... --python addon/cli.py -- detect SAMPLE.blend
 --output-dir TMP` and times it from outside; the report's per-stage seconds split that wall
@@ -18,7 +18,7 @@ import sys
 import tempfile
 import time
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 
 
 def one(blender, path, options):

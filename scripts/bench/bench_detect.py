@@ -1,6 +1,6 @@
 """Detection on the built samples, measured (a benchmark, not a test):
 
-    blender -b --factory-startup --python scripts/bench_detect.py -- [--set name=value ...] [--json OUT] [SAMPLE ...]
+    blender -b --factory-startup --python scripts/bench/bench_detect.py -- [--set name=value ...] [--json OUT] [SAMPLE ...]
 
 Per sample: status, confidence, precision and recall on the manifest's face box (as the
 evaluation defines them), renders, seconds per stage (render, detect, other) and the
@@ -16,7 +16,7 @@ import time
 import bpy
 import numpy as np
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 sys.path.insert(0, os.path.join(ROOT, "addon"))
 
 from facekeep.blender import scene_io, write  # noqa: E402
