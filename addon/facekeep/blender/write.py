@@ -8,19 +8,11 @@ from ..core.formats import StoredResult
 MODIFIER_NAME = "FaceKeep Decimate"
 # Decimate mapping: the modifier reads a derived group, weight = DECIMATE_CAP * importance,
 # so the face is never a hard lock (Blender's Collapse never collapses an edge touching a
-# vertex whose inverted weight is 0), and penalises an edge by
-# length * (g1 + g2) * factor with factor = DECIMATE_STRENGTH * model height (the quadric
-# cost grows with size squared, the penalty with size times factor, so a character in
-# centimetres behaves like one in metres). Measured at ratio 0.1 (face / body mean error
-# against plain Decimate; `evaluate` prints this table for every sample):
-#   strength      0.1          1            3            10
-#   MakeHuman     0.67 / 1.65  0.60 / 3.4   0.62 / 4.6   0.68 / 6.7
-#   MORSE victim  0.87 / 1.03  0.40 / 1.25  0.29 / 1.63  0.20 / 2.22
-# 3 is the default: the face first. At 1 the victim's face close-up came out worse than
-# plain Decimate's (1 - SSIM 0.095 against 0.086; at 3: 0.080), while at 1 MakeHuman gets
-# the same face for less body error (3.4x instead of 4.6x). A cap of 1.0 locks the face
-# and overshoots the ratio. Below 0.5 x plain on MakeHuman was not reached at any strength:
-# that face holds a quarter of the body mesh's vertices.
+# vertex whose inverted weight is 0; a cap of 1.0 locks the face and overshoots the ratio),
+# and penalises an edge by length * (g1 + g2) * factor with factor = DECIMATE_STRENGTH *
+# model height (the quadric cost grows with size squared, the penalty with size times
+# factor, so a character in centimetres behaves like one in metres). The strength puts the
+# face first; the sweep it was chosen by is in docs/measurements.md ("Decimate strength").
 DECIMATE_CAP = 0.9
 DECIMATE_STRENGTH = 3.0
 QUANT = 1000  # weights are written in 1/1000 steps: one vertex_groups.add call per step

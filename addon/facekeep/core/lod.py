@@ -1,6 +1,6 @@
 """What the LOD simplifier reads: per-vertex importance from what the detection knows.
 
-The curve (documented in the README, "LODs"):
+The curve (docs/how-it-works.md, "The LOD simplifier"):
 
 - eyes, nose tip and mouth: 1.0 within CORE_RADIUS x the eye distance of each landmark, a
   smoothstep down to 0 at (1 + CORE_FALLOFF) x that (the features people look at first: the
@@ -16,25 +16,12 @@ costs FACE_COST and the head HEAD_COST times the body (FACE_LEVEL and HEAD_LEVEL
 over the factor: the factor decides the core alone).
 
 Where the numbers come from: the eye distance is the scale every face brings with it
-(landmarks from BlazeFace, projected on the surface, the median over the agreeing views).
-CORE_RADIUS 0.25 was swept on MakeHuman alone at ratio 0.1 (0.25/0.35) before the simplifier had
-its fit. HEAD_RADIUS 2.5 eye distances reaches the crown and most of the back of the head (eyes
-to crown is about 1.9 interpupillary distances, eyes to the back of the head about 2.9; 1.5 left
-the head's outline to collapse); the head's cost 91 (then level 0.3 at factor 300) was chosen
-over 31 for the face close-up (1 - SSIM, MakeHuman 0.57 -> 0.45x plain's; the victim was looked
-at in that step too). The face's cost 61 comes from FACE_LEVEL 0.2 at factor 50..300, swept on
-MakeHuman (0.2/0.5) before. The core's falloff and factor, swept on MakeHuman alone at ratio 0.1
-with the face's and head's costs held: falloff over 1.0/0.5/0.25/0.1 x CORE_RADIUS at factor 300
-gave eyes-nose-mouth 0.315/0.306/0.303/0.313 and body 1.285/1.262/1.256/1.248 x plain Decimate;
-at falloff 0.25, factor 400/450/500/550/600 gave eyes-nose-mouth 0.288/0.278/0.268/0.262/0.262
-and body 1.283/1.290/1.307/1.317/1.320: IMPORTANCE_FACTOR 450 is the largest whose MakeHuman
-body stays within 1.3x. Held out, at ratio 0.1 against Blender's plain Decimate at the same
-triangle count (the evaluate command):
-    victim              eyes-nose-mouth 0.27  face 0.37  face max 0.40  body 1.00
-    UFO:AI female head  eyes-nose-mouth 0.56  face 0.56  face max 0.60  body 1.72
-The MakeHuman eyes alone (two high-poly eyeballs) are 7 % of its triangles, its
-eyes-nose-mouth region 10 % of its vertices. Without landmarks (cascades only) the importance
-is the face group alone.
+(landmarks from BlazeFace, projected on the surface, the median over the agreeing views);
+HEAD_RADIUS 2.5 eye distances reaches the crown and most of the back of the head (eyes to crown
+is about 1.9 interpupillary distances, eyes to the back of the head about 2.9). The radii,
+costs and the factor were swept on MakeHuman and reported on the others: the sweeps and the
+held-out numbers are in docs/measurements.md ("The LOD importance curve"). Without landmarks
+(cascades only) the importance is the face group alone.
 """
 import numpy as np
 
