@@ -36,8 +36,8 @@ using D3 = std::array<double, 3>;
 
 // An allocator for the simplifier's big arrays (nodes, triangles, heap): above 2 MiB they are
 // 2 MiB-aligned and marked for transparent huge pages (Linux, where THP is "madvise"), so a
-// 1M-triangle run takes a few hundred page faults instead of ~40,000; measured with glibc's
-// equivalent tunable: BM_Simplify 1M median 2.29 -> 2.10 s on this VM.
+// 1M-triangle run takes a few hundred page faults instead of ~40,000 (BM_Simplify's time:
+// docs/measurements.md).
 template <class T>
 struct BigAllocator {
     using value_type = T;
