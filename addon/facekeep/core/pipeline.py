@@ -22,13 +22,13 @@ import time
 
 import numpy as np
 
-from .detectors import LANDMARKS, Sources, detect_images
+from .detectors import Sources, detect_images
 from .errors import FaceKeepError
 from .evidence import Evidence
-from .geometry import (nearest_axis, on_axis, pixel_rays, robust_box, same_camera, smoothstep,
+from .geometry import (on_axis, pixel_rays, robust_box, same_camera, smoothstep,
                        vertex_normals)
-from .results import CORE_LANDMARKS, EYES_AND_MOUTH, Metrics, Progress, Result
-from . import up_axis
+from .results import CORE_LANDMARKS, Metrics, Progress, Result
+from . import up_axis, verdict
 from . import views as view_plan
 
 
@@ -40,23 +40,10 @@ def load_native():
     return native
 
 
-# Confidence is full once boxes from this many distinct sampling directions land on the face
-# region. One frontal view gives 3-4 boxes (cascades x passes) from one direction, so the count
-# is of directions; 3 was chosen with the 0.25 threshold on the issue-4 samples (weakest real
-# face 0.50, Mr. Fixit 0.17). It equals the default hit_threshold only by coincidence.
-FULL_AGREEMENT_DIRECTIONS = 3
 # Head close-ups run when the sampling views agree less than this multiple of min_confidence:
 # of the issue-4 samples only Sydney (0.10) and Mr. Fixit (0.17) were below 0.5, every other
 # one was at least 0.63.
 HEAD_CLOSEUP_FACTOR = 2.0
-# A sampling direction within 60 degrees of where the face looks should see it: BlazeFace found
-# the samples' faces in 61 of 72 renders at +-60 degrees of yaw (issue 8's measurement); a
-# goggled monster's "face" was found from 2 of its 7 such directions, every real sample's from
-# all or all but one.
-FACING_COSINE = 0.5
-# A face needs boxes from at least this many distinct directions: one box, or boxes from one
-# direction only (a frontal view gives 3-4 from cascades x passes), never make a face.
-MIN_AGREEING_DIRECTIONS = 2
 # Views are rendered this many at a time, then their images searched side by side
 # (core.detectors.detect_images); the images of a pair are all that is held.
 VIEWS_AT_ONCE = 2
@@ -289,74 +276,34 @@ class Detection:
             if np.isfinite(t[kind]):
                 box["marks"][kind] = origins[kind] + float(t[kind]) * directions[kind]
 
-    def _landmark_centre(self, box):
-        """Mean 3D position of a box's projected eyes, nose tip and mouth (those that hit the
-        surface), and its eye distance (0 when an eye is missing); None without any."""
-        found = [box["marks"][k] for k in CORE_LANDMARKS if k in box["marks"]]
-        if not found:
-            return None
-        eyes = [box["marks"].get(k) for k in CORE_LANDMARKS[:2]]
-        d = float(np.linalg.norm(eyes[0] - eyes[1])) if all(e is not None for e in eyes) else 0.0
-        return np.mean(found, axis=0), d
+    # -- what the boxes say (core.evidence) and what the region is (core.verdict) ------------
 
     def accepted_boxes(self):
-        """The boxes that score. A box with landmarks counts only when its eyes, nose and mouth
-        land where those of the best-supported box do, within the face's eye distance (the
-        median over the boxes that see both eyes): BlazeFace fires on the back of a head, whose
-        'eyes' then land on the back of the head. Boxes without landmarks (the cascades) all
-        count, as in the thesis."""
-        centres = {i: self._landmark_centre(b) for i, b in enumerate(self.boxes) if b["has_landmarks"]}
-        reject = {i for i, c in centres.items() if c is None}
-        centres = {i: c for i, c in centres.items() if c is not None}
-        eye_distances = [d for _, d in centres.values() if d > 0]
-        if centres and eye_distances:
-            scale = float(np.median(eye_distances))
-            keys = list(centres)
-            points = np.array([centres[i][0] for i in keys])
-            # a box's support: the scores of the boxes whose centres lie within the scale of its own
-            near = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=2) < scale
-            support = np.where(near, np.array([self.boxes[i]["neighbors"] for i in keys]), 0.0).sum(axis=1)
-            best = points[int(np.argmax(support))]
-            reject |= {i for i, far in zip(keys, np.linalg.norm(points - best, axis=1) >= scale) if far}
-        elif centres:  # no box saw both eyes: no scale to agree on, no face from the CNN
-            reject |= set(centres)
-        return [b for i, b in enumerate(self.boxes) if i not in reject]
+        return self.evidence.accepted_boxes()
 
     def face_direction(self, boxes):
-        """Where the face looks: the score-weighted mean normal of the eyes-mouth triangles of
-        the boxes that see both eyes and the mouth, each turned toward its camera; None
-        without such a box (the cascades give no landmarks)."""
-        acc = np.zeros(3)
-        for b in boxes:
-            k = [b["marks"].get(i) for i in EYES_AND_MOUTH]
-            if any(p is None for p in k):
-                continue
-            re, le, mo = k
-            n = np.cross(le - re, mo - re)
-            if np.linalg.norm(n) == 0:
-                continue
-            n /= np.linalg.norm(n)
-            view = np.asarray(self.views[b["view"]]["direction"], np.float64)
-            acc += b["neighbors"] * (n if n @ view >= 0 else -n)
-        norm = np.linalg.norm(acc)
-        return acc / norm if norm > 0 else None
+        return self.evidence.face_direction(boxes)
 
     def current_scores(self):
-        """(scores, face direction or None): the accepted boxes' gains; once the landmarks say
-        where the face looks, each box counts with the cosine between its view and that
-        direction (none from behind): a profile view's box spans ear and cheek, not the face."""
-        boxes = self.accepted_boxes()
-        facing = self.face_direction(boxes)
-        scores = np.zeros(len(self.positions), np.float32)
-        for b in boxes:
-            weight = 1.0
-            if facing is not None:
-                weight = max(0.0, float(np.asarray(self.views[b["view"]]["direction"]) @ facing))
-            scores[b["vertices"]] += np.float32(weight) * b["gains"]
-        return scores, facing
+        return self.evidence.current_scores(len(self.positions))
 
     def hit_views(self, kind="sampling"):
-        return sum(1 for v in self.views if v["kind"] == kind and v["boxes"] > 0)
+        return self.evidence.hit_views(kind)
+
+    def _agreement(self, region):
+        return verdict.agreement(self.evidence, region)
+
+    def _landmarks_3d(self, on_region):
+        return verdict.landmarks_3d(self.evidence, on_region, self.positions)
+
+    def _mirrored(self, weights, landmarks):
+        return verdict.mirrored(self.fk, self.mesh, weights, landmarks, self.settings.mirror)
+
+    def _no_face(self, region, confidence, agree_dirs):
+        return verdict.no_face(self.evidence, region, confidence, agree_dirs, self.settings.min_confidence)
+
+    def _looks_along_up(self, on_region):
+        return verdict.looks_along_up(self.evidence, on_region, self.positions)
 
     # -- post-processing -------------------------------------------------------------------
 
@@ -383,73 +330,6 @@ class Detection:
         if np.linalg.norm(acc) < 1e-6:
             return []
         return view_plan.closeup_directions(acc / np.linalg.norm(acc), up, self.settings.refine_views)
-
-    def _agreement(self, region):
-        """Confidence from agreement: which boxes and directions put score on the region, and,
-        once the landmarks say where the face looks, which share of the sampling directions
-        that face it (within the detector's field, FACING_COSINE) found it there.
-
-        Returns (confidence, boxes on the region, agreeing sampling directions, box share,
-        (facing sampling directions, of them agreeing) or None)."""
-        on_region = [b for b in self.accepted_boxes() if b["vertices"].size and region[b["vertices"]].any()]
-        agreeing = {b["view"] for b in on_region if b["kind"] == "sampling"}
-        share = len(on_region) / len(self.boxes) if self.boxes else 0.0
-        confidence = min(1.0, len(agreeing) / FULL_AGREEMENT_DIRECTIONS) * share if region.any() else 0.0
-        facing = self.face_direction(on_region)
-        seen = None
-        if facing is not None:
-            expected = [i for i, v in enumerate(self.views)
-                        if v["kind"] == "sampling" and float(np.dot(v["direction"], facing)) >= FACING_COSINE]
-            seen = (len(expected), len(agreeing.intersection(expected)))
-            # Laplace's rule of succession: one or two facing directions say little either way
-            confidence *= (seen[1] + 1) / (seen[0] + 1)
-        return confidence, on_region, len(agreeing), share, seen
-
-    def _landmarks_3d(self, on_region):
-        """Landmarks of the boxes on the face: per kind the median of its surface points over
-        all views, the character vertex nearest to it, how many views voted, and the
-        direction the face looks."""
-        votes = [{"view": b["view"], "kind": kind, "point": point}
-                 for b in on_region for kind, point in b["marks"].items()]
-        out = {}
-        for kind, name in enumerate(LANDMARKS):
-            pts = [m["point"] for m in votes if m["kind"] == kind]
-            if not pts:
-                continue
-            med = np.median(np.asarray(pts), axis=0)
-            nearest = int(np.argmin(np.linalg.norm(self.positions - med, axis=1)))
-            out[name] = {"position": [round(float(x), 6) for x in med], "vertex": nearest,
-                         "views": len({m["view"] for m in votes if m["kind"] == kind})}
-        direction = []
-        if all(k in out for k in ("right_eye", "left_eye", "mouth")):
-            re, le, mo = (np.asarray(out[k]["position"], np.float64) for k in ("right_eye", "left_eye", "mouth"))
-            n = np.cross(le - re, mo - re)  # the normal of the eyes-mouth triangle, turned toward the cameras
-            seen = np.sum([self.views[m["view"]]["direction"] for m in votes], axis=0)
-            if np.linalg.norm(n) > 0:
-                n /= np.linalg.norm(n)
-                if np.dot(n, seen) < 0:
-                    n = -n
-                direction = [round(float(x), 4) for x in n]
-        return {"landmarks": out, "landmark_views": len({m["view"] for m in votes}), "face_direction": direction}
-
-    def _mirrored(self, weights, landmarks):
-        """The weights made symmetric about the face's mirror plane, the plane between its eyes
-        (landmarks, _landmarks_3d): a face is, and the scores of one side can fall short of the
-        other's (Sydney: her right chin 0.02, her left 0.72, her mesh mirrored to within a tenth
-        of the eye distance), so a LOD would keep one half of a face better than the other.
-        fk.mirror_max pairs each weighted vertex with the vertex nearest to its mirror image
-        within the mean length of its edges, so a part without a counterpart (a fringe over one
-        eye, a hat brim's side) lends nothing. Unchanged without both eyes (the cascades) and
-        with the mirror setting off."""
-        eyes = [landmarks.get(k) for k in ("right_eye", "left_eye")]
-        if not self.settings.mirror or not all(eyes) or not weights.any():
-            return weights
-        right, left = (np.asarray(e["position"], np.float64) for e in eyes)
-        axis = left - right
-        if not np.linalg.norm(axis) > 0:
-            return weights
-        return self.fk.mirror_max(self.mesh, weights, ((right + left) / 2).astype(np.float32),
-                                  (axis / np.linalg.norm(axis)).astype(np.float32))
 
     def _finish(self, filtered, info):
         s, fk = self.settings, self.fk
@@ -698,31 +578,12 @@ class Detection:
         self.result = self._finish(filtered, info)
         yield Progress(progress[1], progress[1], self.result.message)
 
-    def _looks_along_up(self, on_region):
-        """Whether the face of these boxes (on the region, from _strength) looks nearer along
-        the up axis (up or down) than along any horizontal axis, by its landmarks (False
-        without them: an empty face_direction)."""
-        direction = self._landmarks_3d(on_region).get("face_direction")
-        return bool(direction) and nearest_axis(direction).lstrip("-") == self.settings.up_axis.lstrip("-")
-
     def _strength(self, filtered):
         """(whether these region weights would be reported as a face, their confidence, the
         boxes on the region)."""
         region = filtered > 0
         confidence, on_region, agree_dirs, _, _ = self._agreement(region)
         return self._no_face(region, confidence, agree_dirs) is None, float(confidence), on_region
-
-    def _no_face(self, region, confidence, agree_dirs):
-        """Why the region is not a face (the message), or None when it is."""
-        if not self.boxes:
-            return "no face was detected in any view"
-        if agree_dirs < MIN_AGREEING_DIRECTIONS:
-            return (f"no reliable face: boxes from only {agree_dirs} direction(s) agree, "
-                    f"{MIN_AGREEING_DIRECTIONS} are needed ({len(self.boxes)} boxes)")
-        if not region.any() or confidence < self.settings.min_confidence:
-            return (f"no reliable face: confidence {confidence:.2f} is below {self.settings.min_confidence:.2f} "
-                    f"({len(self.boxes)} boxes, {agree_dirs} agreeing directions)")
-        return None
 
     def _search(self, renderer, progress, done):
         """The views under the current up axis (sampling levels from `done`, head views, more
