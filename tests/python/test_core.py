@@ -15,7 +15,7 @@ from facekeep.core import batch, report
 from facekeep.core.errors import FaceKeepError
 from facekeep.core.images import encode_png, read_bmp, ssim
 from facekeep.core.pipeline import Detection, shape_weights
-from facekeep.core.results import RenderedView
+from facekeep.core.results import Box, RenderedView, View
 from facekeep.core.settings import Settings
 
 
@@ -388,7 +388,7 @@ def test_landmarks_reject_the_back_of_the_head_and_find_the_face(fk):
     oracle = LandmarkOracle()
     det = landmark_run(oracle)
     r = det.result
-    views = [det.views[b["view"]]["direction"] for b in det.boxes]
+    views = [det.views[b.view].direction for b in det.boxes]
     behind = [i for i, d in enumerate(views) if np.asarray(d) @ np.array([0, 1.0, 0]) > 0.6]
     assert behind, "the oracle gave boxes from behind"
     accepted = {id(b) for b in det.accepted_boxes()}
@@ -462,7 +462,7 @@ def test_auto_up_axis_probes_only_when_level_0_does_not_say_z(fk):
     # the probe's cost: the forgotten level 0 (4 directions, +-X and +-Y under Z); of its six
     # directions +-X and +-Y are level 0's images, and +-Z (camera up +Y) are level 0's under +Y
     assert lying.probe_renders == 4 and lying.renders == up.renders + 4
-    assert all(abs(np.dot(v["direction"], (0, 1, 0))) < 0.99 for v in out["lying"].views)
+    assert all(abs(np.dot(v.direction, (0, 1, 0))) < 0.99 for v in out["lying"].views)
     w_up, w_lying = out["upright"].result.weights, out["lying"].result.weights
     assert out["lying"].result.status == out["upright"].result.status == "ok"
     assert np.abs(w_up - w_lying).max() < 0.05
@@ -578,13 +578,14 @@ def test_level_0_keeps_z_when_most_of_the_boxes_score_says_so(fk):
 
     def box(axis, score):
         r, l, m = (np.array(p, float) for p in eyes_mouth[axis])
-        return {"neighbors": score, "marks": {0: r, 1: l, 3: m}}
+        return Box(view=0, pass_name="shading", kind="sampling", cascade=0, neighbors=score, vertices=np.zeros(0),
+                   gains=np.zeros(0), has_landmarks=True, marks={0: r, 1: l, 3: m})
 
     det.boxes = [box("X", 0.75), box("Z", 0.66), box("Z", 0.51)]
     assert det._axis_from_boxes() == "Z"
     det.boxes = [box("X", 0.75), box("Z", 0.66)]
     assert det._axis_from_boxes() == "X"
-    det.boxes = [{"neighbors": 0.9, "marks": {0: np.zeros(3)}}]
+    det.boxes = [dataclasses.replace(box("Z", 0.9), marks={0: np.zeros(3)})]
     assert det._axis_from_boxes() is None
 
 
@@ -653,17 +654,20 @@ def test_a_face_that_looks_along_the_up_axis_is_doubted(fk):
     pos, tris, _, _ = character()
     det = Detection(Settings(passes=("shading",), refine=False, up_axis="Z"), pos, tris, detector=LandmarkOracle())
 
+    def box(marks):
+        return Box(view=0, pass_name="shading", kind="sampling", cascade=0, neighbors=1.0, vertices=np.zeros(0),
+                   gains=np.zeros(0), has_landmarks=True, marks=marks)
+
     def face(eyes_mouth, seen_from):
-        det.views = [{"direction": list(seen_from)}]
-        boxes = [{"view": 0, "marks": {k: np.array(p, float) for k, p in zip((0, 1, 3), eyes_mouth)}}]
-        return det._looks_along_up(boxes)
+        det.views = [View(direction=list(seen_from), kind="sampling")]
+        return det._looks_along_up([box({k: np.array(p, float) for k, p in zip((0, 1, 3), eyes_mouth)})])
 
     # eyes and mouth on a plane z = 1 seen from above: the face looks up
     assert face(([-1, 1, 1], [1, 1, 1], [0, -1, 1]), (0, 0, 1))
     # the same face on the plane y = -1, seen from the front: it looks along -Y
     assert not face(([-1, -1, 1], [1, -1, 1], [0, -1, -1]), (0, -1, 0))
-    det.views = [{"direction": [0, 0, 1]}]
-    assert not det._looks_along_up([{"view": 0, "marks": {}}])
+    det.views = [View(direction=[0, 0, 1], kind="sampling")]
+    assert not det._looks_along_up([box({})])
 
 
 def test_a_face_seen_from_few_of_the_directions_that_face_it_is_doubted(fk):

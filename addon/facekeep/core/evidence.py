@@ -18,8 +18,8 @@ from .results import CORE_LANDMARKS, EYES_AND_MOUTH
 class Evidence:
     settings: object                # core.settings.Settings the search ran under (its up axis)
     scores: np.ndarray              # (V,) the accepted boxes' gains on the vertices
-    boxes: list = dataclasses.field(default_factory=list)   # per box: dict(view, pass, kind, cascade, ...)
-    views: list = dataclasses.field(default_factory=list)   # per rendered direction: dict(direction, kind, ...)
+    boxes: list = dataclasses.field(default_factory=list)   # core.results.Box per detector box
+    views: list = dataclasses.field(default_factory=list)   # core.results.View per rendered direction
     active_passes: tuple = ()       # the render passes in use (more are added when the first agree little)
     up_found: bool = False          # AUTO found this up axis (else Z was assumed)
     warnings: list = dataclasses.field(default_factory=list)
@@ -35,10 +35,10 @@ class Evidence:
     def landmark_centre(box):
         """Mean 3D position of a box's projected eyes, nose tip and mouth (those that hit the
         surface), and its eye distance (0 when an eye is missing); None without any."""
-        found = [box["marks"][k] for k in CORE_LANDMARKS if k in box["marks"]]
+        found = [box.marks[k] for k in CORE_LANDMARKS if k in box.marks]
         if not found:
             return None
-        eyes = [box["marks"].get(k) for k in CORE_LANDMARKS[:2]]
+        eyes = [box.marks.get(k) for k in CORE_LANDMARKS[:2]]
         d = float(np.linalg.norm(eyes[0] - eyes[1])) if all(e is not None for e in eyes) else 0.0
         return np.mean(found, axis=0), d
 
@@ -48,7 +48,7 @@ class Evidence:
         median over the boxes that see both eyes): BlazeFace fires on the back of a head, whose
         'eyes' then land on the back of the head. Boxes without landmarks (the cascades) all
         count, as in the thesis."""
-        centres = {i: self.landmark_centre(b) for i, b in enumerate(self.boxes) if b["has_landmarks"]}
+        centres = {i: self.landmark_centre(b) for i, b in enumerate(self.boxes) if b.has_landmarks}
         reject = {i for i, c in centres.items() if c is None}
         centres = {i: c for i, c in centres.items() if c is not None}
         eye_distances = [d for _, d in centres.values() if d > 0]
@@ -58,7 +58,7 @@ class Evidence:
             points = np.array([centres[i][0] for i in keys])
             # a box's support: the scores of the boxes whose centres lie within the scale of its own
             near = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=2) < scale
-            support = np.where(near, np.array([self.boxes[i]["neighbors"] for i in keys]), 0.0).sum(axis=1)
+            support = np.where(near, np.array([self.boxes[i].neighbors for i in keys]), 0.0).sum(axis=1)
             best = points[int(np.argmax(support))]
             reject |= {i for i, far in zip(keys, np.linalg.norm(points - best, axis=1) >= scale) if far}
         elif centres:  # no box saw both eyes: no scale to agree on, no face from the CNN
@@ -71,7 +71,7 @@ class Evidence:
         without such a box (the cascades give no landmarks)."""
         acc = np.zeros(3)
         for b in boxes:
-            k = [b["marks"].get(i) for i in EYES_AND_MOUTH]
+            k = [b.marks.get(i) for i in EYES_AND_MOUTH]
             if any(p is None for p in k):
                 continue
             re, le, mo = k
@@ -79,8 +79,8 @@ class Evidence:
             if np.linalg.norm(n) == 0:
                 continue
             n /= np.linalg.norm(n)
-            view = np.asarray(self.views[b["view"]]["direction"], np.float64)
-            acc += b["neighbors"] * (n if n @ view >= 0 else -n)
+            view = np.asarray(self.views[b.view].direction, np.float64)
+            acc += b.neighbors * (n if n @ view >= 0 else -n)
         norm = np.linalg.norm(acc)
         return acc / norm if norm > 0 else None
 
@@ -94,9 +94,9 @@ class Evidence:
         for b in boxes:
             weight = 1.0
             if facing is not None:
-                weight = max(0.0, float(np.asarray(self.views[b["view"]]["direction"]) @ facing))
-            scores[b["vertices"]] += np.float32(weight) * b["gains"]
+                weight = max(0.0, float(np.asarray(self.views[b.view].direction) @ facing))
+            scores[b.vertices] += np.float32(weight) * b.gains
         return scores, facing
 
     def hit_views(self, kind="sampling"):
-        return sum(1 for v in self.views if v["kind"] == kind and v["boxes"] > 0)
+        return sum(1 for v in self.views if v.kind == kind and v.boxes > 0)

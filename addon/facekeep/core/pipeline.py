@@ -27,7 +27,7 @@ from .errors import FaceKeepError
 from .evidence import Evidence
 from .geometry import (on_axis, pixel_rays, robust_box, same_camera, smoothstep,
                        vertex_normals)
-from .results import CORE_LANDMARKS, Metrics, Progress, Result
+from .results import CORE_LANDMARKS, Box, Metrics, Progress, Result, View
 from . import up_axis, verdict
 from . import views as view_plan
 
@@ -170,8 +170,7 @@ class Detection:
 
     def _record(self, direction, kind, frame):
         """A new rendered direction (its boxes counted as they are scored)."""
-        record = {"direction": [float(x) for x in direction], "kind": kind, "boxes": 0, "frame": frame,
-                  "index": len(self.views)}
+        record = View(direction=[float(x) for x in direction], kind=kind, frame=frame, index=len(self.views))
         self.views.append(record)
         return record
 
@@ -187,16 +186,16 @@ class Detection:
                 founds.append(taken[1])
                 self.probe_renders -= 1  # (no longer an extra image: the search uses it)
                 continue
-            rendered.append(renderer.render(np.asarray(record["direction"], np.float64), pass_name, record["frame"],
+            rendered.append(renderer.render(np.asarray(record.direction, np.float64), pass_name, record.frame,
                                             up=self.settings.up))
             founds.append(None)
             self.renders += 1
             if self.auto_up and not self.probed and pass_name == self.settings.passes[0] and \
-                    record["frame"] is None and record["kind"] == "sampling" and on_axis(record["direction"]):
-                self.axis_views[record["index"]] = (rendered[-1], tuple(self.settings.up))
+                    record.frame is None and record.kind == "sampling" and on_axis(record.direction):
+                self.axis_views[record.index] = (rendered[-1], tuple(self.settings.up))
             self.timings["render"] += time.perf_counter() - t
         t = time.perf_counter()
-        kind = jobs[0][0]["kind"]
+        kind = jobs[0][0].kind
         detector = getattr(self.detector, "closeup", self.detector) if kind == "refine" else self.detector
         missing = [i for i, found in enumerate(founds) if found is None]
         for i, found in zip(missing, detect_images(detector, [rendered[i].image for i in missing])):
@@ -220,10 +219,9 @@ class Detection:
             if not gain.any():  # the box saw no vertex: a face inside large triangles
                 self._surface_gains(rv, w, h, box, marks[i] if has_marks else None, gain)
             hit = np.flatnonzero(gain)
-            self.boxes.append({"view": record["index"], "pass": pass_name, "kind": record["kind"],
-                               "cascade": int(cascade), "neighbors": float(box[4]), "vertices": hit,
-                               "gains": gain[hit], "marks": {}, "has_landmarks": has_marks})
-            record["boxes"] += 1
+            self.boxes.append(Box(view=record.index, pass_name=pass_name, kind=record.kind, cascade=int(cascade),
+                                  neighbors=float(box[4]), vertices=hit, gains=gain[hit], has_landmarks=has_marks))
+            record.boxes += 1
             if has_marks:
                 self._project_landmarks(rv, w, h, marks[i], self.boxes[-1])
 
@@ -274,7 +272,7 @@ class Detection:
         t, _ = self.occluders.intersect(origins.astype(np.float32), directions.astype(np.float32))
         for kind in range(len(points)):
             if np.isfinite(t[kind]):
-                box["marks"][kind] = origins[kind] + float(t[kind]) * directions[kind]
+                box.marks[kind] = origins[kind] + float(t[kind]) * directions[kind]
 
     # -- what the boxes say (core.evidence) and what the region is (core.verdict) ------------
 
@@ -323,10 +321,10 @@ class Detection:
         """Close-up directions around where the face looks (from the landmarks), else around
         the mean direction of the views that boxed the region."""
         up = np.asarray(self.settings.up, float)
-        on_region = [b for b in self.accepted_boxes() if b["vertices"].size and region[b["vertices"]].any()]
+        on_region = [b for b in self.accepted_boxes() if b.vertices.size and region[b.vertices].any()]
         acc = self.face_direction(on_region)
         if acc is None:
-            acc = np.sum([self.views[b["view"]]["direction"] for b in on_region], axis=0) if on_region else np.zeros(3)
+            acc = np.sum([self.views[b.view].direction for b in on_region], axis=0) if on_region else np.zeros(3)
         if np.linalg.norm(acc) < 1e-6:
             return []
         return view_plan.closeup_directions(acc / np.linalg.norm(acc), up, self.settings.refine_views)
@@ -338,15 +336,15 @@ class Detection:
         confidence, on_region, agree_dirs, share, seen = self._agreement(region)
         landmarks = self._landmarks_3d(on_region)
         weights = self._mirrored(shape_weights(fk, self.mesh, filtered, self.positions, s), landmarks["landmarks"])
-        agree_all = len({b["view"] for b in on_region})
-        sources_agreeing = sorted({b["cascade"] for b in on_region})
-        passes_agreeing = sorted({b["pass"] for b in on_region})
+        agree_all = len({b.view for b in on_region})
+        sources_agreeing = sorted({b.cascade for b in on_region})
+        passes_agreeing = sorted({b.pass_name for b in on_region})
 
         metrics = Metrics(
             confidence=round(float(confidence), 4),
             views=len(self.views),
-            sampling_views=sum(1 for v in self.views if v["kind"] == "sampling"),
-            refine_views=sum(1 for v in self.views if v["kind"] == "refine"),
+            sampling_views=sum(1 for v in self.views if v.kind == "sampling"),
+            refine_views=sum(1 for v in self.views if v.kind == "refine"),
             renders=self.renders,
             boxes=len(self.boxes),
             hit_views=self.hit_views(),
@@ -422,7 +420,7 @@ class Detection:
         while records:
             # views of one kind at a time (the close-ups search with their own detector)
             chunk = [records.pop(0)]
-            while records and len(chunk) < VIEWS_AT_ONCE and records[0]["kind"] == chunk[0]["kind"]:
+            while records and len(chunk) < VIEWS_AT_ONCE and records[0].kind == chunk[0].kind:
                 chunk.append(records.pop(0))
             self._process(renderer, [(r, p) for r in chunk for p in extra])
             progress[0] += len(extra) * len(chunk)
@@ -442,7 +440,7 @@ class Detection:
             if hit is None:
                 return None
             index, rv = hit
-            return rv, up_axis.box_faces(b for b in self.boxes if b["view"] == index and b["pass"] == pass_name)
+            return rv, up_axis.box_faces(b for b in self.boxes if b.view == index and b.pass_name == pass_name)
         found = up_axis.probe(renderer, detector, self.detector, self.occluders, pass_name, seen)
         self.probe_views = found.images
         self.timings["render"] += found.render_seconds
@@ -453,10 +451,10 @@ class Detection:
         """(RenderedView, boxes or None) of the probe's image of this view, taken out of
         probe_views, or None: a full sampling view in the first pass, from the same direction
         with the same camera up (the one this search's axis gives)."""
-        if record["frame"] is not None or record["kind"] != "sampling" or pass_name != self.settings.passes[0]:
+        if record.frame is not None or record.kind != "sampling" or pass_name != self.settings.passes[0]:
             return None
         for i, (d, cam_up, rv, found) in enumerate(self.probe_views):
-            if same_camera(record["direction"], self.settings.up, d, cam_up):
+            if same_camera(record.direction, self.settings.up, d, cam_up):
                 del self.probe_views[i]
                 return rv, found
         return None
@@ -465,7 +463,7 @@ class Detection:
         """(view index, RenderedView) of a full sampling view in the first pass from this
         direction with this camera up, or None."""
         for index, (rv, up) in self.axis_views.items():
-            if same_camera(self.views[index]["direction"], up, direction, cam_up):
+            if same_camera(self.views[index].direction, up, direction, cam_up):
                 return index, rv
         return None
 

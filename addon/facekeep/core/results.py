@@ -31,6 +31,30 @@ EYES_AND_MOUTH = (Landmark.RIGHT_EYE, Landmark.LEFT_EYE, Landmark.MOUTH)
 
 
 @dataclasses.dataclass
+class View:
+    """One rendered direction of a search."""
+    direction: list               # unit vector from the model toward the camera
+    kind: str                     # "sampling" (levels, head views) or "refine" (close-ups)
+    frame: object = None          # (N, 3) points the view frames; None: the whole character
+    index: int = 0                # its place in the search's views
+    boxes: int = 0                # boxes its images gave
+
+
+@dataclasses.dataclass
+class Box:
+    """One detector box, cast onto the character."""
+    view: int                     # the View it was found in (index)
+    pass_name: str                # the render pass of the image
+    kind: str                     # the view's kind
+    cascade: int                  # which source found it (core.detectors.Sources index)
+    neighbors: float              # its score (a cascade's neighbours, the CNN's confidence)
+    vertices: np.ndarray          # the vertices it gave score to
+    gains: np.ndarray             # and how much, per vertex
+    has_landmarks: bool = False   # the detector gave it eyes, nose, mouth, ears
+    marks: dict = dataclasses.field(default_factory=dict)  # Landmark -> 3D point on the surface
+
+
+@dataclasses.dataclass
 class RenderedView:
     image: np.ndarray        # (H, W, 3) uint8, top row first
     view: np.ndarray         # (4, 4) world -> camera

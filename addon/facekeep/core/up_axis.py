@@ -38,9 +38,9 @@ def box_faces(boxes):
     input."""
     faces = []
     for b in boxes:
-        k = [b["marks"].get(i) for i in EYES_AND_MOUTH]
+        k = [b.marks.get(i) for i in EYES_AND_MOUTH]
         if all(p is not None for p in k):
-            faces.append((b["neighbors"], face_up(*k)))
+            faces.append((b.neighbors, face_up(*k)))
     return faces
 
 

@@ -29,15 +29,15 @@ def agreement(ev, region):
 
     Returns (confidence, boxes on the region, agreeing sampling directions, box share,
     (facing sampling directions, of them agreeing) or None)."""
-    on_region = [b for b in ev.accepted_boxes() if b["vertices"].size and region[b["vertices"]].any()]
-    agreeing = {b["view"] for b in on_region if b["kind"] == "sampling"}
+    on_region = [b for b in ev.accepted_boxes() if b.vertices.size and region[b.vertices].any()]
+    agreeing = {b.view for b in on_region if b.kind == "sampling"}
     share = len(on_region) / len(ev.boxes) if ev.boxes else 0.0
     confidence = min(1.0, len(agreeing) / FULL_AGREEMENT_DIRECTIONS) * share if region.any() else 0.0
     facing = ev.face_direction(on_region)
     seen = None
     if facing is not None:
         expected = [i for i, v in enumerate(ev.views)
-                    if v["kind"] == "sampling" and float(np.dot(v["direction"], facing)) >= FACING_COSINE]
+                    if v.kind == "sampling" and float(np.dot(v.direction, facing)) >= FACING_COSINE]
         seen = (len(expected), len(agreeing.intersection(expected)))
         # Laplace's rule of succession: one or two facing directions say little either way
         confidence *= (seen[1] + 1) / (seen[0] + 1)
@@ -48,8 +48,8 @@ def landmarks_3d(ev, on_region, positions):
     """Landmarks of the boxes on the face: per kind the median of its surface points over
     all views, the character vertex nearest to it, how many views voted, and the
     direction the face looks."""
-    votes = [{"view": b["view"], "kind": kind, "point": point}
-             for b in on_region for kind, point in b["marks"].items()]
+    votes = [{"view": b.view, "kind": kind, "point": point}
+             for b in on_region for kind, point in b.marks.items()]
     out = {}
     for kind, name in enumerate(LANDMARKS):
         pts = [m["point"] for m in votes if m["kind"] == kind]
@@ -63,7 +63,7 @@ def landmarks_3d(ev, on_region, positions):
     if all(k in out for k in ("right_eye", "left_eye", "mouth")):
         re, le, mo = (np.asarray(out[k]["position"], np.float64) for k in ("right_eye", "left_eye", "mouth"))
         n = np.cross(le - re, mo - re)  # the normal of the eyes-mouth triangle, turned toward the cameras
-        seen = np.sum([ev.views[m["view"]]["direction"] for m in votes], axis=0)
+        seen = np.sum([ev.views[m["view"]].direction for m in votes], axis=0)
         if np.linalg.norm(n) > 0:
             n /= np.linalg.norm(n)
             if np.dot(n, seen) < 0:
