@@ -58,9 +58,12 @@ def run_task(spec):
     started = time.time()
     worker = stop = None
     try:
-        from distributed import Event, get_worker
+        from distributed import Event, Queue, get_worker
         worker = get_worker().address
         stop = Event(spec["stop_event"])
+        # the client's hang clock starts now, not when the scheduler handed the task over:
+        # a worker holds more tasks than it runs at once, and they wait there
+        Queue(spec["started_queue"]).put(spec["key"])
     except Exception:  # outside a worker (tests): no stop event
         pass
     # Blender's stderr goes to a file, not a pipe: a file that warns about every missing
@@ -213,13 +216,13 @@ def _processing(client):
     return {k: w for w, keys in proc.items() for k in keys}
 
 
-def _watch(client, futures, timeout, on_result, on_error, distributed):
+def _watch(client, futures, timeout, on_result, on_error, distributed, started_queue=None):
     """Wait for every future; on_result(fut, report) / on_error(fut, message) for each as it
-    ends. A task running longer than hang_limit(timeout) on its worker is given up (its worker
-    is stopped or hung: the task would have ended itself), and a lost scheduler ends the wait
-    with every unfinished input reported as such."""
+    ends. A task running longer than hang_limit(timeout) since it said it started (on
+    `started_queue`) is given up (its worker is stopped or hung: the task would have ended
+    itself), and a lost scheduler ends the wait with every unfinished input reported as such."""
     pending = set(futures)
-    started = {}  # key -> (time first seen running, worker)
+    started = {}  # key -> (time it started, worker)
     limit = hang_limit(timeout)
     while pending:
         try:
@@ -249,10 +252,14 @@ def _watch(client, futures, timeout, on_result, on_error, distributed):
         if lost is not None:
             return lost
         now = time.time()
+        try:
+            news = started_queue.get(batch=True) if started_queue is not None else []
+        except Exception:  # (the scheduler gone: said on the next round)
+            news = []
         for key in [k for k in started if k not in running]:
             del started[key]  # ended, or back in the queue for its retry
-        for key, worker in running.items():
-            started.setdefault(key, (now, worker))
+        for key in news:  # (after: `running` may predate a start just said) a retry's clock starts again
+            started[key] = (now, running.get(key, "?"))
         for fut in [f for f in pending if f.key in started and now - started[f.key][0] > limit]:
             pending.discard(fut)
             client.cancel([fut])
@@ -312,7 +319,7 @@ def _run(own, args, rest, t0, run_id, inputs, settings, out, summary_path, distr
             task = cluster.Task(item.input, item.name, out.path, run_id, command, own.timeout, stop.name, time.time(),
                                 forward)
             fut = client.submit(run_task, cluster.task_spec(task), resources={"blender": 1}, retries=1, pure=False,
-                                key=f"facekeep-{item.name}-{run_id}")
+                                key=cluster.task_key(item.name, run_id))
             futures[fut] = item
         tty = cluster.stderr_is_tty()
         cr = "\r" if tty else ""  # a terminal gets one progress bar line, redrawn
@@ -342,7 +349,8 @@ def _run(own, args, rest, t0, run_id, inputs, settings, out, summary_path, distr
             count()
 
         try:
-            lost = _watch(client, futures, own.timeout, on_result, on_error, distributed)
+            lost = _watch(client, futures, own.timeout, on_result, on_error, distributed,
+                          distributed.Queue(cluster.started_queue(run_id), client=client))
             if lost is not None:
                 log(f"[facekeep] the scheduler {where} was lost ({lost}): "
                     f"{sum(1 for i in todo if i.input not in results and i.input not in failed)} input(s) unfinished")

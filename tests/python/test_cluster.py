@@ -293,3 +293,15 @@ def test_sigterm_is_named_sigterm(tmp_path):
     assert p.returncode == 1, err
     s = _summary(out)
     assert s["interrupted"] and s["signal"] == "SIGTERM", s
+
+
+def test_inputs_waiting_behind_others_on_a_worker_are_not_called_hung(tmp_path):
+    """Dask hands a worker more resource-bound tasks than it runs at once; they wait there. A
+    task's hang clock starts when it starts (it says so), not when the scheduler assigned it: 12
+    inputs of 3 s on two single-slot workers, the last ones waiting longer than the hang limit
+    (timeout 4 s: 14.2 s), all end ok."""
+    pytest.importorskip("distributed")
+    p, out = _client(tmp_path, _python_blender(tmp_path, "time.sleep(3); report()"), "--timeout", "4", n=12)
+    _, err = p.communicate(timeout=300)
+    s = _summary(out)
+    assert p.returncode == 0 and s["counts"]["ok"] == 12, (s["counts"], err[-2000:])

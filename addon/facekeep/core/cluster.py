@@ -95,7 +95,18 @@ def task_spec(task):
     """What travels to the worker: plain data (a worker needs no FaceKeep of its own)."""
     return {"argv": task.argv(), "input": task.input, "report": batch.report_path(task.output_dir, task.name),
             "run_id": task.run_id, "timeout": task.timeout, "stop_event": task.stop_event,
-            "submitted": task.submitted}
+            "submitted": task.submitted, "key": task_key(task.name, task.run_id),
+            "started_queue": started_queue(task.run_id)}
+
+
+def task_key(name, run_id):
+    """The Dask key of an input's task."""
+    return f"facekeep-{name}-{run_id}"
+
+
+def started_queue(run_id):
+    """The Dask Queue a task puts its key on when it starts (the client's hang clock)."""
+    return f"facekeep-started-{run_id}"
 
 
 def entry(item, rep):
