@@ -169,7 +169,11 @@ fkt.check(code == 1 and st == {"sphere.obj": "error", "ball.obj": "no_face"},
 lock = os.path.join(out3, ".facekeep", "lock")
 with open(lock) as f:
     before_lock = f.read()
-slow = subprocess.Popen(command("detect", victim, "--output-dir", out3), stdout=subprocess.DEVNULL,
+# the first run renders every geosphere level (64 views, tens of seconds), so that the second
+# one surely tries the folder while it is held (with the default settings the victim took about
+# 4 s, and a second Blender's start-up sometimes came after its end)
+slow = subprocess.Popen(command("detect", victim, "--output-dir", out3, "--hit-threshold", "1000",
+                                "--resolution", "512"), stdout=subprocess.DEVNULL,
                         stderr=subprocess.PIPE, text=True)
 deadline = time.time() + 60
 while time.time() < deadline:  # until the new run has written itself into the lock
