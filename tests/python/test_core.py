@@ -11,10 +11,11 @@ import pytest
 from conftest import look_at, ortho, project
 from test_pipeline import character
 
-from facekeep.core import batch, report
+from facekeep.core import batch, report, up_axis
+from facekeep.core.verdict import mirrored, shape_weights
 from facekeep.core.errors import FaceKeepError
 from facekeep.core.images import encode_png, read_bmp, ssim
-from facekeep.core.pipeline import Detection, shape_weights
+from facekeep.core.pipeline import Detection
 from facekeep.core.results import Box, RenderedView, View
 from facekeep.core.settings import Settings
 
@@ -391,7 +392,7 @@ def test_landmarks_reject_the_back_of_the_head_and_find_the_face(fk):
     views = [det.views[b.view].direction for b in det.boxes]
     behind = [i for i, d in enumerate(views) if np.asarray(d) @ np.array([0, 1.0, 0]) > 0.6]
     assert behind, "the oracle gave boxes from behind"
-    accepted = {id(b) for b in det.accepted_boxes()}
+    accepted = {id(b) for b in det.evidence.accepted_boxes()}
     assert not any(id(det.boxes[i]) in accepted for i in behind)
     assert r.status == "ok" and r.weights[~is_head].max() == 0
     assert r.weights[is_face].mean() > 5 * r.weights[is_head & ~is_face].mean()
@@ -428,8 +429,8 @@ def test_weights_are_mirrored_about_the_plane_between_the_eyes(fk):
     # without both eyes nothing is mirrored
     one_sided = np.where(pos[:, 0] > 0, 1.0, 0.0).astype(np.float32)
     eyes = r.metrics.landmarks
-    np.testing.assert_array_equal(det._mirrored(one_sided, {"right_eye": eyes["right_eye"]}), one_sided)
-    assert det._mirrored(one_sided, eyes)[pos[:, 0] < -0.05].min() == 1.0
+    np.testing.assert_array_equal(mirrored(fk, det.mesh, one_sided, {"right_eye": eyes["right_eye"]}, True), one_sided)
+    assert mirrored(fk, det.mesh, one_sided, eyes, True)[pos[:, 0] < -0.05].min() == 1.0
 
 
 LIE = np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], float)  # -90 degrees about X: +Z -> +Y
@@ -478,16 +479,16 @@ def test_the_probe_and_level_0_share_their_images_with_the_same_result(fk, rotat
     turn = {"LIE": LIE, "UPSIDE_DOWN": np.diag([1.0, -1.0, -1.0])}[rotation]
 
     def render_all(det):
-        det._axis_view = lambda direction, cam_up: None
-        det._take_probe_view = lambda record, pass_name: None
+        det.shared.seen = lambda views, boxes, direction, cam_up: None
+        det.shared.take = lambda record, pass_name, cam_up: None
     taken, rendered = oracle_run(turn), oracle_run(turn, patch=render_all)
     a, b = taken.result.metrics, rendered.result.metrics
-    assert taken.probed and rendered.probed
+    assert taken.shared.probed and rendered.shared.probed
     assert b.renders - a.renders == saved and b.probe_renders - a.probe_renders == saved
     assert (taken.result.status, a.up_axis, a.up_axis_detected, a.confidence) == \
         (rendered.result.status, b.up_axis, b.up_axis_detected, b.confidence)
     assert np.array_equal(taken.result.weights, rendered.result.weights)
-    assert taken.axis_views == {} and taken.probe_views == []  # (dropped once used)
+    assert taken.shared.level0 == {} and taken.shared.probe == []  # (dropped once used)
 
 
 def test_level_0_searches_a_probe_image_again_when_its_detector_is_not_the_probes(fk):
@@ -502,8 +503,8 @@ def test_level_0_searches_a_probe_image_again_when_its_detector_is_not_the_probe
             return self.oracle.detect(image)
 
     def render_all(det):
-        det._axis_view = lambda direction, cam_up: None
-        det._take_probe_view = lambda record, pass_name: None
+        det.shared.seen = lambda views, boxes, direction, cam_up: None
+        det.shared.take = lambda record, pass_name, cam_up: None
     runs = {}
     for label, patch in (("taken", None), ("rendered", render_all)):
         oracle = LandmarkOracle(LIE)
@@ -550,15 +551,15 @@ class UprightOracle(LandmarkOracle):
         return super().detect(image)
 
 
-def test_a_probed_axis_under_which_nothing_is_found_gives_way_to_z(fk):
+def test_a_probed_axis_under_which_nothing_is_found_gives_way_to_z(fk, monkeypatch):
     """Level 0 does not vote Z and the probe says X (OpenArena's merman: its best probe box lay
     on its hands); nothing is found under X, so Z is searched again, and the face found there
     is the run's, as an upright run's."""
     def probe_says_x(det):
-        det._axis_from_boxes = lambda: None
         det._probe_up = lambda renderer: ("X", 6)
 
     upright = oracle_run(oracle=UprightOracle()).result
+    monkeypatch.setattr(up_axis, "level_zero_axis", lambda evidence: None)
     probed = oracle_run(oracle=UprightOracle(), patch=probe_says_x).result
     assert upright.status == probed.status == "ok"
     assert probed.metrics.up_axis == "Z" and not probed.metrics.up_axis_detected
@@ -582,22 +583,20 @@ def test_level_0_keeps_z_when_most_of_the_boxes_score_says_so(fk):
                    gains=np.zeros(0), has_landmarks=True, marks={0: r, 1: l, 3: m})
 
     det.boxes = [box("X", 0.75), box("Z", 0.66), box("Z", 0.51)]
-    assert det._axis_from_boxes() == "Z"
+    assert up_axis.level_zero_axis(det.evidence) == "Z"
     det.boxes = [box("X", 0.75), box("Z", 0.66)]
-    assert det._axis_from_boxes() == "X"
+    assert up_axis.level_zero_axis(det.evidence) == "X"
     det.boxes = [dataclasses.replace(box("Z", 0.9), marks={0: np.zeros(3)})]
-    assert det._axis_from_boxes() is None
+    assert up_axis.level_zero_axis(det.evidence) is None
 
 
-def test_a_level_0_vote_for_z_that_finds_nothing_lets_the_probe_decide(fk):
+def test_a_level_0_vote_for_z_that_finds_nothing_lets_the_probe_decide(fk, monkeypatch):
     """Lying on its back, but level 0's stray boxes vote Z (OpenArena's sergei): nothing is
     found under Z, so the probe runs after all, says Y, and the face is found under Y as in
     the upright run."""
-    def stray_boxes_vote_z(det):
-        det._axis_from_boxes = lambda: "Z"
-
     upright = oracle_run(oracle=UprightOracle()).result
-    lying = oracle_run(LIE, UprightOracle(LIE), patch=stray_boxes_vote_z).result
+    monkeypatch.setattr(up_axis, "level_zero_axis", lambda evidence: "Z")
+    lying = oracle_run(LIE, UprightOracle(LIE)).result
     assert upright.status == lying.status == "ok"
     assert (lying.metrics.up_axis, lying.metrics.up_axis_detected) == ("Y", True)
     assert any("no face under the up axis Z; under Y (the probe's) one at" in w for w in lying.metrics.warnings), \
@@ -606,7 +605,7 @@ def test_a_level_0_vote_for_z_that_finds_nothing_lets_the_probe_decide(fk):
 
 
 @pytest.mark.parametrize("second, kept", [(0.9, "Y"), (0.3, "Z"), (None, "Z")])
-def test_a_face_that_agrees_little_lets_the_other_axis_try_and_the_better_one_stays(fk, second, kept):
+def test_a_face_that_agrees_little_lets_the_other_axis_try_and_the_better_one_stays(fk, second, kept, monkeypatch):
     """Under Z a face at 0.38 (below 2 x min_confidence: a lying UFO:AI head's false face):
     the probe runs and Y is searched; the search with the better face is the report's, the
     other's images count as the axis question's (the searches stubbed, the decision real)."""
@@ -614,7 +613,7 @@ def test_a_face_that_agrees_little_lets_the_other_axis_try_and_the_better_one_st
     det = Detection(Settings(passes=("shading",), refine=False), pos, tris, detector=UprightOracle())
     strength = {"Z": (True, 0.38, []), "Y": (second is not None, second or 0.0, [])}
 
-    def choose(renderer, progress):
+    def choose(run, renderer, progress):
         det.settings = dataclasses.replace(det.settings, up_axis="Z")
         det.up_found = True
         return 1
@@ -629,11 +628,12 @@ def test_a_face_that_agrees_little_lets_the_other_axis_try_and_the_better_one_st
     def probe(renderer):
         det.renders += 6
         det.probe_renders += 6
-        det.probed = True
+        det.shared.probed = True
         return "Y"
 
-    det._choose_up, det._search, det._run_probe = choose, search, probe
-    det._strength = lambda filtered: strength["Z" if filtered[0] == 1.0 else "Y"]
+    monkeypatch.setattr(up_axis, "first_axis", choose)
+    det.sample, det.probe_axis = search, probe
+    det.strength = lambda filtered: strength["Z" if filtered[0] == 1.0 else "Y"]
     kept_boxes = {}
     def finish(filtered, info):
         kept_boxes.update(axis=det.settings.up_axis, boxes=det.boxes, probe=det.probe_renders,
@@ -660,14 +660,14 @@ def test_a_face_that_looks_along_the_up_axis_is_doubted(fk):
 
     def face(eyes_mouth, seen_from):
         det.views = [View(direction=list(seen_from), kind="sampling")]
-        return det._looks_along_up([box({k: np.array(p, float) for k, p in zip((0, 1, 3), eyes_mouth)})])
+        return det.looks_along_up([box({k: np.array(p, float) for k, p in zip((0, 1, 3), eyes_mouth)})])
 
     # eyes and mouth on a plane z = 1 seen from above: the face looks up
     assert face(([-1, 1, 1], [1, 1, 1], [0, -1, 1]), (0, 0, 1))
     # the same face on the plane y = -1, seen from the front: it looks along -Y
     assert not face(([-1, -1, 1], [1, -1, 1], [0, -1, -1]), (0, -1, 0))
     det.views = [View(direction=[0, 0, 1], kind="sampling")]
-    assert not det._looks_along_up([box({})])
+    assert not det.looks_along_up([box({})])
 
 
 def test_a_face_seen_from_few_of_the_directions_that_face_it_is_doubted(fk):

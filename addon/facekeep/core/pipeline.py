@@ -16,8 +16,12 @@ samples in blend_samples/:
 Data flow: Detection(settings, mesh arrays).run(renderer) is a generator that
 yields Progress after every render (so a modal operator can step it and a
 batch run can print it); .result holds the Result when it is exhausted.
+
+This file is the search loop: render, detect, score, in the order of the view plan. What is
+decided elsewhere: which views (core/views.py), which way is up when the file does not say
+(core/up_axis.py), which boxes count and the scores they give (core/evidence.py), whether the
+region is a face, its weights and metrics (core/verdict.py), the types (core/results.py).
 """
-import dataclasses
 import time
 
 import numpy as np
@@ -25,10 +29,10 @@ import numpy as np
 from .detectors import Sources, detect_images
 from .errors import FaceKeepError
 from .evidence import Evidence
-from .geometry import (on_axis, pixel_rays, robust_box, same_camera, smoothstep,
-                       vertex_normals)
-from .results import CORE_LANDMARKS, Box, Metrics, Progress, Result, View
+from .geometry import pixel_rays, robust_box, vertex_normals
+from .results import CORE_LANDMARKS, Box, Progress, Result, View
 from . import up_axis, verdict
+from .verdict import agrees_little
 from . import views as view_plan
 
 
@@ -40,39 +44,12 @@ def load_native():
     return native
 
 
-# Head close-ups run when the sampling views agree less than this multiple of min_confidence:
-# of the issue-4 samples only Sydney (0.10) and Mr. Fixit (0.17) were below 0.5, every other
-# one was at least 0.63.
-HEAD_CLOSEUP_FACTOR = 2.0
 # Views are rendered this many at a time, then their images searched side by side
 # (core.detectors.detect_images); the images of a pair are all that is held.
 VIEWS_AT_ONCE = 2
 # Occluders (other scene objects) may be larger than the character (a floor), but none that
 # lies a hundred character sizes away can hide any of it: their coordinates are clamped there.
 OCCLUDER_REACH = 100.0
-
-
-def shape_weights(fk, mesh, filtered, positions, settings):
-    """Filtered scores -> importance in [0, 1] that covers the whole face.
-
-    The radial scores peak at box centres, so d / d_max leaves the rim of the face
-    low. Scores above `saturation` x max count as fully important; around that core
-    importance falls off linearly along the surface over `grow` x the region's
-    size (geodesic, so the same on coarse and dense meshes), then `smooth_iterations`
-    of one-ring smoothing and a smoothstep soften the edge.
-    """
-    region = filtered > 0
-    if not region.any():
-        return np.zeros(len(filtered), np.float32)
-    core = np.clip(fk.importance_weights(filtered) / np.float32(settings.saturation), 0.0, 1.0)
-    pts = positions[region]
-    size = float(np.linalg.norm(pts.max(0) - pts.min(0)))
-    w = core
-    if settings.grow > 0 and size > 0:
-        w = fk.geodesic_dilate(mesh, core, radius=settings.grow * size)
-    if settings.smooth_iterations:
-        w = fk.smooth(mesh, w, iterations=settings.smooth_iterations)
-    return smoothstep(np.asarray(w, np.float32)).astype(np.float32)
 
 
 def _of_evidence(name):
@@ -148,15 +125,8 @@ class Detection:
         self.source_names = getattr(self.detector, "names", None) or ["detector"]
         self.warnings += getattr(self.detector, "warnings", [])
         self.renders = 0
-        self.probed = False       # AUTO: the six-view probe has run
-        # AUTO up axis, until the probe has run: full views along a coordinate axis in the first
-        # pass, {view index: (RenderedView, camera up)}; the probe renders the same six directions
-        # and takes these instead of rendering them again
-        self.auto_up = self.settings.up_axis == "AUTO"
-        self.axis_views = {}
-        # the probe's own images, [(direction, camera up, RenderedView, boxes of the upright turn
-        # or None)]: the search under the axis it found takes those it would render (+-Z under +Y)
-        self.probe_views = []
+        # AUTO up axis (core.up_axis): the images the probe and level 0 share
+        self.shared = up_axis.SharedImages(self.settings.passes[0]) if self.settings.up_axis == "AUTO" else None
         self.result = None
         self.timings["prepare"] += time.perf_counter() - t
 
@@ -180,7 +150,7 @@ class Detection:
         rendered, founds = [], []
         for record, pass_name in jobs:
             t = time.perf_counter()
-            taken = self._take_probe_view(record, pass_name)
+            taken = self.shared.take(record, pass_name, self.settings.up) if self.shared else None
             if taken is not None:
                 rendered.append(taken[0])
                 founds.append(taken[1])
@@ -190,9 +160,8 @@ class Detection:
                                             up=self.settings.up))
             founds.append(None)
             self.renders += 1
-            if self.auto_up and not self.probed and pass_name == self.settings.passes[0] and \
-                    record.frame is None and record.kind == "sampling" and on_axis(record.direction):
-                self.axis_views[record.index] = (rendered[-1], tuple(self.settings.up))
+            if self.shared:
+                self.shared.keep(record, pass_name, rendered[-1], self.settings.up)
             self.timings["render"] += time.perf_counter() - t
         t = time.perf_counter()
         kind = jobs[0][0].kind
@@ -276,38 +245,22 @@ class Detection:
 
     # -- what the boxes say (core.evidence) and what the region is (core.verdict) ------------
 
-    def accepted_boxes(self):
-        return self.evidence.accepted_boxes()
-
-    def face_direction(self, boxes):
-        return self.evidence.face_direction(boxes)
-
-    def current_scores(self):
-        return self.evidence.current_scores(len(self.positions))
-
-    def hit_views(self, kind="sampling"):
-        return self.evidence.hit_views(kind)
-
-    def _agreement(self, region):
-        return verdict.agreement(self.evidence, region)
-
-    def _landmarks_3d(self, on_region):
-        return verdict.landmarks_3d(self.evidence, on_region, self.positions)
-
-    def _mirrored(self, weights, landmarks):
-        return verdict.mirrored(self.fk, self.mesh, weights, landmarks, self.settings.mirror)
-
-    def _no_face(self, region, confidence, agree_dirs):
-        return verdict.no_face(self.evidence, region, confidence, agree_dirs, self.settings.min_confidence)
-
-    def _looks_along_up(self, on_region):
+    def looks_along_up(self, on_region):
         return verdict.looks_along_up(self.evidence, on_region, self.positions)
+
+    def strength(self, filtered):
+        """(whether these region weights would be reported as a face, their confidence, the
+        boxes on the region)."""
+        region = filtered > 0
+        confidence, on_region, agree_dirs, _, _ = verdict.agreement(self.evidence, region)
+        reason = verdict.no_face(self.evidence, region, confidence, agree_dirs, self.settings.min_confidence)
+        return reason is None, float(confidence), on_region
 
     # -- post-processing -------------------------------------------------------------------
 
     def _region(self):
         s, fk = self.settings, self.fk
-        self.scores, facing = self.current_scores()
+        self.scores, facing = self.evidence.current_scores(len(self.positions))
         closed = fk.close(self.mesh, self.scores, iterations=s.close_iterations)
         if facing is not None:
             # closing fills holes in the face, never behind it: on a low-poly head one ring of
@@ -321,8 +274,8 @@ class Detection:
         """Close-up directions around where the face looks (from the landmarks), else around
         the mean direction of the views that boxed the region."""
         up = np.asarray(self.settings.up, float)
-        on_region = [b for b in self.accepted_boxes() if b.vertices.size and region[b.vertices].any()]
-        acc = self.face_direction(on_region)
+        on_region = [b for b in self.evidence.accepted_boxes() if b.vertices.size and region[b.vertices].any()]
+        acc = self.evidence.face_direction(on_region)
         if acc is None:
             acc = np.sum([self.views[b.view].direction for b in on_region], axis=0) if on_region else np.zeros(3)
         if np.linalg.norm(acc) < 1e-6:
@@ -330,66 +283,16 @@ class Detection:
         return view_plan.closeup_directions(acc / np.linalg.norm(acc), up, self.settings.refine_views)
 
     def _finish(self, filtered, info):
-        s, fk = self.settings, self.fk
         t = time.perf_counter()
-        region = filtered > 0
-        confidence, on_region, agree_dirs, share, seen = self._agreement(region)
-        landmarks = self._landmarks_3d(on_region)
-        weights = self._mirrored(shape_weights(fk, self.mesh, filtered, self.positions, s), landmarks["landmarks"])
-        agree_all = len({b.view for b in on_region})
-        sources_agreeing = sorted({b.cascade for b in on_region})
-        passes_agreeing = sorted({b.pass_name for b in on_region})
-
-        metrics = Metrics(
-            confidence=round(float(confidence), 4),
-            views=len(self.views),
-            sampling_views=sum(1 for v in self.views if v.kind == "sampling"),
-            refine_views=sum(1 for v in self.views if v.kind == "refine"),
-            renders=self.renders,
-            boxes=len(self.boxes),
-            hit_views=self.hit_views(),
-            agreeing_views=agree_all,
-            agreeing_sampling_views=agree_dirs,
-            boxes_on_face=len(on_region),
-            box_share_on_face=round(float(share), 4),
-            facing_views=seen[0] if seen else 0,
-            facing_views_agreeing=seen[1] if seen else 0,
-            sources_agreeing=[self.source_names[c] if c < len(self.source_names) else str(c)
-                              for c in sources_agreeing],
-            passes_agreeing=passes_agreeing,
-            biased_max_score=round(float(info.biased_max_score), 4),
-            group_count=int(info.group_count),
-            kept_groups=[int(g) for g in info.kept_groups],
-            face_vertices=int(region.sum()),
-            important_vertices=int((weights >= 0.5).sum()),
-            vertices=int(len(weights)),
-            outlier_vertices=int(self.outliers.sum()),
-            warnings=list(self.warnings),
-            up_axis=self.settings.up_axis,
-            up_axis_detected=self.up_found,
-            probe_renders=self.probe_renders,
-            **landmarks
-        )
-        status = "ok"
-        message = (f"face found: {metrics.face_vertices} vertices, confidence {confidence:.2f}, "
-                   f"{len(self.boxes)} boxes in {metrics.views} views")
-        reason = self._no_face(region, confidence, agree_dirs)
-        if reason is not None:
-            status, message = "no_face", reason
-        if status == "no_face":
-            weights = np.zeros_like(weights)
-            if self.up_found:
-                # the axis came from landmarks of boxes that, all together, are not a face
-                # (Mr. Fixit's goggles): nothing confirms it
-                metrics.up_axis_detected = False
-                self.warnings.append(f"no face, so the up axis {self.settings.up_axis} that the detector's "
-                                     "landmarks suggested is not confirmed")
-                metrics.warnings = list(self.warnings)
-        if self.warnings:
-            message += "; warning: " + "; ".join(self.warnings)
+        status, weights, region, metrics, message = verdict.judge(
+            self.evidence, self.fk, self.mesh, self.positions, filtered, info, renders=self.renders,
+            source_names=self.source_names, outliers=int(self.outliers.sum()))
         self.timings["postprocess"] += time.perf_counter() - t
         return Result(status, weights, self.scores.copy(), region, metrics,
                       {k: round(v, 4) for k, v in self.timings.items()}, message)
+
+    def _confidence(self, region):
+        return verdict.agreement(self.evidence, region)[0]
 
     # -- the loop --------------------------------------------------------------------------
 
@@ -426,89 +329,31 @@ class Detection:
             progress[0] += len(extra) * len(chunk)
             yield Progress(progress[0], progress[1], f"{extra[0]} pass {len(self.boxes)} boxes")
 
+    def level_zero(self, renderer, progress):
+        """Sampling level 0 under the current axis (AUTO's first look: core.up_axis)."""
+        yield from self._views(renderer, self.levels()[0], "sampling", None, "view (level 0)", progress)
+
     def _probe_up(self, renderer):
-        """AUTO up axis: the six-view probe (core.up_axis.probe), taking the level-0 views that
-        showed the same (axis_views) instead of rendering them again, and keeping its own images
-        for the search under the axis found (probe_views). Returns (axis name or None, renders)."""
+        """The six-view probe (core.up_axis.probe), taking the level-0 views that showed the
+        same instead of rendering them again and keeping its own images for the search under
+        the axis found. Returns (axis name or None, renders)."""
         detector = getattr(self.detector, "landmark_detector", self.detector)
         if detector is None:
             return None, 0
-        pass_name = self.settings.passes[0]  # the pass every view renders
-
-        def seen(direction, cam_up):
-            hit = self._axis_view(direction, cam_up)
-            if hit is None:
-                return None
-            index, rv = hit
-            return rv, up_axis.box_faces(b for b in self.boxes if b.view == index and b.pass_name == pass_name)
-        found = up_axis.probe(renderer, detector, self.detector, self.occluders, pass_name, seen)
-        self.probe_views = found.images
+        found = up_axis.probe(renderer, detector, self.detector, self.occluders, self.shared.first_pass,
+                              lambda d, cam_up: self.shared.seen(self.views, self.boxes, d, cam_up))
+        self.shared.probe = found.images
         self.timings["render"] += found.render_seconds
         self.timings["detect"] += found.detect_seconds
         return found.axis, found.renders
 
-    def _take_probe_view(self, record, pass_name):
-        """(RenderedView, boxes or None) of the probe's image of this view, taken out of
-        probe_views, or None: a full sampling view in the first pass, from the same direction
-        with the same camera up (the one this search's axis gives)."""
-        if record.frame is not None or record.kind != "sampling" or pass_name != self.settings.passes[0]:
-            return None
-        for i, (d, cam_up, rv, found) in enumerate(self.probe_views):
-            if same_camera(record.direction, self.settings.up, d, cam_up):
-                del self.probe_views[i]
-                return rv, found
-        return None
-
-    def _axis_view(self, direction, cam_up):
-        """(view index, RenderedView) of a full sampling view in the first pass from this
-        direction with this camera up, or None."""
-        for index, (rv, up) in self.axis_views.items():
-            if same_camera(self.views[index].direction, up, direction, cam_up):
-                return index, rv
-        return None
-
-    def _axis_from_boxes(self):
-        """The axis the boxes so far vote for (core.up_axis.vote_axis), or None."""
-        return up_axis.vote_axis(up_axis.box_faces(self.boxes))
-
-    def _forget_views(self):
-        """Drop what the views so far found (rendered with a wrong up axis): every image so far
-        went into finding the axis."""
-        self.evidence = self.evidence.fresh(probe_renders=self.renders)
-        self.axis_views = {}
-
-    def _choose_up(self, renderer, progress):
-        """AUTO up axis. Level 0 of the sampling with Z assumed comes first: when its boxes
-        vote Z (_axis_from_boxes), nothing more is rendered (most files are Z-up). Otherwise the
-        six-view probe decides, and a level 0 rendered under a wrong axis is forgotten. Returns
-        the number of sampling levels already done."""
-        done = 0
-        self.settings = dataclasses.replace(self.settings, up_axis="Z")
-        if self.settings.sampling == "DYNAMIC":
-            yield from self._views(renderer, self.levels()[0], "sampling", None, "view (level 0)", progress)
-            done = 1
-            if self._axis_from_boxes() == "Z":
-                self.up_found = True
-                return done
-        axis = self._run_probe(renderer)
-        self.up_found = axis is not None
-        if axis is None:
-            axis = "Z"
-            self.warnings.append("the up axis could not be found (no face with landmarks in the probe "
-                                 "views); Z was assumed")
-        if axis != "Z" and done:
-            self._forget_views()
-            done = 0
-        self.settings = dataclasses.replace(self.settings, up_axis=axis)
-        return done
-
-    def _run_probe(self, renderer):
-        """The probe's axis (or None), its images counted."""
+    def probe_axis(self, renderer):
+        """The probe's axis (or None), its images counted as the axis question's."""
         axis, probe = self._probe_up(renderer)
         self.renders += probe
         self.probe_renders += probe
-        self.probed = True
-        self.axis_views = {}
+        self.shared.probed = True
+        self.shared.level0 = {}
         return axis
 
     def run(self, renderer):
@@ -516,74 +361,18 @@ class Detection:
         first_passes = tuple(self.settings.passes if self.settings.more_passes == "ALWAYS"
                              else self.settings.passes[:1])
         self.active_passes = first_passes
-        levels = self.levels()
         per_view = len(self.active_passes)
         refine_renders = (self.settings.refine_views if self.settings.refine else 0) * per_view
-        total = sum(len(d) for d in levels) * per_view + refine_renders
+        total = sum(len(d) for d in self.levels()) * per_view + refine_renders
         progress = [0, total]
-        done = 0
-        auto = self.settings.up_axis == "AUTO"
-        if auto:
-            done = yield from self._choose_up(renderer, progress)
-            if done == 0:
-                progress[0] = 0
-        filtered, info = yield from self._search(renderer, progress, done)
-        found, confidence, on_region = self._strength(filtered)
-        doubt = None
-        if auto:
-            if not found:
-                doubt = "no face"
-            elif confidence < HEAD_CLOSEUP_FACTOR * self.settings.min_confidence:
-                doubt = f"a face that agrees little ({confidence:.2f})"
-            elif self._looks_along_up(on_region):
-                doubt = f"a face ({confidence:.2f}) looking along the up axis"
-        if doubt:
-            # the axis is confirmed only by a face found under it. With none, or one that
-            # agrees little (the measure that asks for head views and more passes), the other
-            # evidence gets its turn: the probe, when level 0's vote for Z had spared it (a
-            # lying sergei: two stray boxes voted Z, the probe says Y and his face is found
-            # under it; lying UFO:AI heads: a false face at 0.34-0.48 under Z, theirs at
-            # 0.9-1.0 under Y), or else the file's own Z (the merman: the probe said X, under Z
-            # his face is found). Also when the face found looks along the up axis (a face looks
-            # across its body's up: lying UFO:AI heads found under Z at 0.53-0.71, looking at the
-            # sky). The search with the better face is the report's.
-            searched = self.settings.up_axis
-            found_up = False
-            if not self.probed:
-                axis = self._run_probe(renderer)
-                found_up = axis is not None
-            else:
-                axis = "Z"
-            if axis is not None and axis != searched:
-                first, first_result, before = self.evidence, (filtered, info), self.renders
-                self.evidence = first.fresh(settings=dataclasses.replace(first.settings, up_axis=axis),
-                                            up_found=found_up, active_passes=first_passes)
-                self.axis_views = {}
-                progress[:] = [0, total]
-                filtered, info = yield from self._search(renderer, progress, 0)
-                found2, confidence2, _ = self._strength(filtered)
-                source = " (the probe's)" if found_up else ""
-                if found2 and (not found or confidence2 > confidence):
-                    self.probe_renders = before  # the first search went into finding the axis
-                    self.warnings.append(f"{doubt} under the up axis {searched}; under {axis}{source} "
-                                         f"one at {confidence2:.2f}")
-                else:  # the first search is the report's; the second went into the axis question
-                    self.evidence = first
-                    filtered, info = first_result
-                    self.probe_renders += self.renders - before
-                    self.warnings.append(f"{doubt} under the up axis {searched}; {axis}{source} was searched "
-                                         f"too and found {'less' if found2 else 'none'}")
+        if self.shared is not None:
+            filtered, info = yield from up_axis.search(self, renderer, progress, self.shared, first_passes)
+        else:
+            filtered, info = yield from self.sample(renderer, progress, 0)
         self.result = self._finish(filtered, info)
         yield Progress(progress[1], progress[1], self.result.message)
 
-    def _strength(self, filtered):
-        """(whether these region weights would be reported as a face, their confidence, the
-        boxes on the region)."""
-        region = filtered > 0
-        confidence, on_region, agree_dirs, _, _ = self._agreement(region)
-        return self._no_face(region, confidence, agree_dirs) is None, float(confidence), on_region
-
-    def _search(self, renderer, progress, done):
+    def sample(self, renderer, progress, done):
         """The views under the current up axis (sampling levels from `done`, head views, more
         passes, close-ups); returns the face region's (filtered, info)."""
         s = self.settings
@@ -593,9 +382,10 @@ class Detection:
         for number, directions in enumerate(levels):
             if number >= done:
                 yield from self._views(renderer, directions, "sampling", None, f"view (level {number})", progress)
-            if s.sampling == "DYNAMIC" and self.hit_views() >= s.hit_threshold:
+            if s.sampling == "DYNAMIC" and self.evidence.hit_views() >= s.hit_threshold:
                 break
-        self.probe_views = []  # (level 0 has taken what it could)
+        if self.shared:
+            self.shared.probe = []  # (level 0 has taken what it could)
         # the face region from the sampling views; close-ups (if any) then re-estimate the total
         filtered, info = self._timed_region()
         up = np.asarray(s.up, np.float64)
@@ -605,8 +395,7 @@ class Detection:
         # top is the crown, and views of it would cut the face off and count as directions
         # that did not see it)
         below_top = bool(region.any()) and float(np.median(self.positions[region] @ up)) < top_level
-        if s.head_closeups and not below_top and \
-                self._agreement(region)[0] < HEAD_CLOSEUP_FACTOR * s.min_confidence:
+        if s.head_closeups and not below_top and agrees_little(self._confidence(region), s.min_confidence):
             # little agreement: the face may be too small in full-body frames (Sydney: 20-50 px
             # at 512²); frame the top of the model, where a head is, from around it
             top = self.frame_points[h >= top_level]
@@ -615,7 +404,7 @@ class Detection:
             yield from self._views(renderer, dirs, "sampling", top, "head view", progress)
             filtered, info = self._timed_region()
         if len(self.active_passes) < len(s.passes) and \
-                self._agreement(filtered > 0)[0] < HEAD_CLOSEUP_FACTOR * s.min_confidence:
+                agrees_little(self._confidence(filtered > 0), s.min_confidence):
             # still little agreement: the texture may hide the face (dark or blue skin, paint)
             yield from self._more_passes(renderer, progress)
             per_view = len(self.active_passes)

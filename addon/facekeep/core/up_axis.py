@@ -1,21 +1,32 @@
-"""Which way is up, for a character whose file does not say (AUTO; no bpy).
+"""Which way is up, for a character whose file does not say (AUTO; no bpy): the whole
+decision is in this file.
 
 The evidence is the faces themselves: a face's up runs from its mouth to between its eyes, and
 the axis most faces' ups point along, weighted by their scores, is the character's up
 (vote_axis). The probe renders the character along the six axis directions and searches each
 image at four quarter turns, so that a face lying on its side or upside down in the image is
-still found (probe). When the probe runs, and what a search does with its answer, is the
-search loop's (core/pipeline.py: level 0 under Z first; the probe when its boxes do not vote
-Z; the other axis searched too when the first finds no face or a doubtful one).
+still found (probe). The decision (search):
+
+1. level 0 of the sampling is rendered with Z assumed; when its boxes vote Z, that is the axis
+   and nothing more is rendered for it (most files are Z-up);
+2. otherwise the probe decides (Z when it finds no face), and a level 0 rendered under a wrong
+   axis is forgotten;
+3. the search under that axis runs; when it finds no face, one that agrees little, or one that
+   looks along the up axis (doubt), the other evidence gets its turn (the probe, when step 1
+   spared it, else the file's own Z) and the search with the better face is the report's.
+
+The images the probe and level 0 share (SharedImages) are rendered once.
 """
 import dataclasses
 import time
+import typing
 
 import numpy as np
 
 from .detectors import detect_images
-from .geometry import face_up, nearest_axis, pixel_rays
+from .geometry import face_up, nearest_axis, on_axis, pixel_rays, same_camera
 from .results import EYES_AND_MOUTH
+from .verdict import agrees_little
 from .views import probe_cameras
 
 
@@ -105,3 +116,162 @@ def probe(renderer, detector, sampling_detector, occluders, pass_name, seen):
                 p3 = origins + hit[:, None] * dirs
                 faces.append((float(box[4]), face_up(p3[0], p3[1], p3[2])))
     return ProbeResult(vote_axis(faces), renders, images, render_seconds, time.perf_counter() - t)
+
+
+class SharedImages:
+    """The images AUTO renders once and uses twice.
+
+    level0: until the probe has run, the full first-pass sampling views along a coordinate
+    axis, {view index: (RenderedView, camera up)}; the probe renders the same six directions
+    and takes these instead of rendering them again (seen).
+    probe: the probe's own images, [(direction, camera up, RenderedView, boxes of the upright
+    turn or None)]; the search under the axis it found takes those it would render (take: +-Z
+    under +Y)."""
+
+    def __init__(self, first_pass):
+        self.first_pass = first_pass   # the pass every view renders
+        self.level0 = {}
+        self.probe = []
+        self.probed = False            # the six-view probe has run
+
+    def keep(self, record, pass_name, rv, cam_up):
+        """A view just rendered: kept for the probe when it is one the probe would render."""
+        if not self.probed and pass_name == self.first_pass and record.frame is None and \
+                record.kind == "sampling" and on_axis(record.direction):
+            self.level0[record.index] = (rv, tuple(cam_up))
+
+    def seen(self, views, boxes, direction, cam_up):
+        """(RenderedView, faces of its upright boxes) of a level-0 view from this direction with
+        this camera up (the probe's `seen`), or None."""
+        for index, (rv, up) in self.level0.items():
+            if same_camera(views[index].direction, up, direction, cam_up):
+                return rv, box_faces(b for b in boxes if b.view == index and b.pass_name == self.first_pass)
+        return None
+
+    def take(self, record, pass_name, cam_up):
+        """(RenderedView, boxes or None) of the probe's image of this view, taken out of probe,
+        or None: a full sampling view in the first pass, from the same direction with the same
+        camera up (the one the search's axis gives)."""
+        if record.frame is not None or record.kind != "sampling" or pass_name != self.first_pass:
+            return None
+        for i, (d, up, rv, found) in enumerate(self.probe):
+            if same_camera(record.direction, cam_up, d, up):
+                del self.probe[i]
+                return rv, found
+        return None
+
+
+class Searcher(typing.Protocol):
+    """What search needs of a detection run (core.pipeline.Detection)."""
+    evidence: object     # core.evidence.Evidence of the current search (search replaces it)
+    renders: int         # images rendered so far
+
+    def level_zero(self, renderer, progress):
+        """Generator: renders and scores sampling level 0 under evidence.settings."""
+
+    def sample(self, renderer, progress, done):
+        """Generator: the search under evidence.settings' axis, from sampling level `done`;
+        returns the face region's (filtered, info)."""
+
+    def probe_axis(self, renderer):
+        """Runs the probe (counting its images): the axis its faces vote for, or None."""
+
+    def strength(self, filtered):
+        """(whether the region is a face, its confidence, the boxes on it)."""
+
+    def looks_along_up(self, on_region):
+        """Whether the face of these boxes looks along the search's up axis."""
+
+
+def level_zero_axis(evidence):
+    """The axis level 0's boxes vote for (vote_axis), or None."""
+    return vote_axis(box_faces(evidence.boxes))
+
+
+def first_axis(run, renderer, progress):
+    """Steps 1 and 2: level 0 under Z, the probe when its boxes do not vote Z. Sets the axis in
+    run.evidence; returns the number of sampling levels already done under it (generator)."""
+    ev = run.evidence
+    done = 0
+    ev.settings = dataclasses.replace(ev.settings, up_axis="Z")
+    if ev.settings.sampling == "DYNAMIC":
+        yield from run.level_zero(renderer, progress)
+        done = 1
+        if level_zero_axis(run.evidence) == "Z":
+            run.evidence.up_found = True
+            return done
+    axis = run.probe_axis(renderer)
+    run.evidence.up_found = axis is not None
+    if axis is None:
+        axis = "Z"
+        run.evidence.warnings.append("the up axis could not be found (no face with landmarks in the probe "
+                                     "views); Z was assumed")
+    if axis != "Z" and done:
+        # every image so far went into finding the axis
+        run.evidence = run.evidence.fresh(probe_renders=run.renders)
+        done = 0
+    run.evidence.settings = dataclasses.replace(run.evidence.settings, up_axis=axis)
+    return done
+
+
+def doubt(run, found, confidence, on_region):
+    """Why the face a search found under its axis does not confirm that axis (the warning's
+    start), or None: no face, one that agrees little (the measure that asks for head views and
+    more passes), or one that looks along the up axis (a face looks across its body's up: lying
+    UFO:AI heads found under Z at 0.53-0.71, looking at the sky)."""
+    if not found:
+        return "no face"
+    if agrees_little(confidence, run.evidence.settings.min_confidence):
+        return f"a face that agrees little ({confidence:.2f})"
+    if run.looks_along_up(on_region):
+        return f"a face ({confidence:.2f}) looking along the up axis"
+    return None
+
+
+def search(run, renderer, progress, shared, first_passes):
+    """The AUTO up axis and the search under it (steps 1-3 above), as a generator of the
+    searches' progress; returns the kept search's (filtered, info), its Evidence left in
+    run.evidence (the other one dropped)."""
+    total = progress[1]
+    done = yield from first_axis(run, renderer, progress)
+    if done == 0:
+        progress[0] = 0
+    filtered, info = yield from run.sample(renderer, progress, done)
+    found, confidence, on_region = run.strength(filtered)
+    reason = doubt(run, found, confidence, on_region)
+    if reason is None:
+        return filtered, info
+    # The axis is confirmed only by a face found under it. Without one, the other evidence gets
+    # its turn: the probe, when level 0's vote for Z had spared it (a lying sergei: two stray
+    # boxes voted Z, the probe says Y and his face is found under it; lying UFO:AI heads: a
+    # false face at 0.34-0.48 under Z, theirs at 0.9-1.0 under Y), or else the file's own Z
+    # (the merman: the probe said X, under Z his face is found).
+    first = run.evidence
+    searched = first.settings.up_axis
+    found_up = False
+    if not shared.probed:
+        axis = run.probe_axis(renderer)
+        found_up = axis is not None
+    else:
+        axis = "Z"
+    if axis is None or axis == searched:
+        return filtered, info
+    first_result, before = (filtered, info), run.renders
+    run.evidence = first.fresh(settings=dataclasses.replace(first.settings, up_axis=axis),
+                               up_found=found_up, active_passes=first_passes)
+    shared.level0 = {}
+    progress[:] = [0, total]
+    filtered, info = yield from run.sample(renderer, progress, 0)
+    found2, confidence2, _ = run.strength(filtered)
+    source = " (the probe's)" if found_up else ""
+    if found2 and (not found or confidence2 > confidence):
+        run.evidence.probe_renders = before  # the first search went into finding the axis
+        run.evidence.warnings.append(f"{reason} under the up axis {searched}; under {axis}{source} "
+                                     f"one at {confidence2:.2f}")
+        return filtered, info
+    # the first search is the report's; the second went into the axis question
+    run.evidence = first
+    first.probe_renders += run.renders - before
+    first.warnings.append(f"{reason} under the up axis {searched}; {axis}{source} was searched "
+                          f"too and found {'less' if found2 else 'none'}")
+    return first_result

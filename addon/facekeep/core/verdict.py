@@ -1,11 +1,12 @@
 """Whether the region is a face, and how sure (no bpy): agreement and confidence, the 3D
-landmarks and the direction the face looks, the weights mirrored about the face's plane,
-and the reason a region is not a face. Everything here reads one search's Evidence
-(core/evidence.py); the search loop (core/pipeline.py) asks."""
+landmarks and the direction the face looks, the weights shaped and mirrored about the face's
+plane, the reason a region is not a face, and the run's Metrics (judge). Everything here reads
+one search's Evidence (core/evidence.py); the search loop (core/pipeline.py) asks."""
 import numpy as np
 
 from .detectors import LANDMARKS
-from .geometry import nearest_axis
+from .geometry import nearest_axis, smoothstep
+from .results import Metrics
 
 # Confidence is full once boxes from this many distinct sampling directions land on the face
 # region. One frontal view gives 3-4 boxes (cascades x passes) from one direction, so the count
@@ -20,6 +21,15 @@ FACING_COSINE = 0.5
 # A face needs boxes from at least this many distinct directions: one box, or boxes from one
 # direction only (a frontal view gives 3-4 from cascades x passes), never make a face.
 MIN_AGREEING_DIRECTIONS = 2
+# A face agrees little below this multiple of min_confidence: the search then frames head views,
+# adds render passes, and (AUTO) lets the other up axis try. Of the issue-4 samples only Sydney
+# (0.10) and Mr. Fixit (0.17) were below 0.5, every other one was at least 0.63.
+LITTLE_AGREEMENT_FACTOR = 2.0
+
+
+def agrees_little(confidence, min_confidence):
+    """Whether a face at this confidence agrees too little to stop looking."""
+    return confidence < LITTLE_AGREEMENT_FACTOR * min_confidence
 
 
 def agreement(ev, region):
@@ -111,3 +121,84 @@ def looks_along_up(ev, on_region, positions):
     without them: an empty face_direction)."""
     direction = landmarks_3d(ev, on_region, positions).get("face_direction")
     return bool(direction) and nearest_axis(direction).lstrip("-") == ev.settings.up_axis.lstrip("-")
+
+
+def shape_weights(fk, mesh, filtered, positions, settings):
+    """Filtered scores -> importance in [0, 1] that covers the whole face.
+
+    The radial scores peak at box centres, so d / d_max leaves the rim of the face
+    low. Scores above `saturation` x max count as fully important; around that core
+    importance falls off linearly along the surface over `grow` x the region's
+    size (geodesic, so the same on coarse and dense meshes), then `smooth_iterations`
+    of one-ring smoothing and a smoothstep soften the edge.
+    """
+    region = filtered > 0
+    if not region.any():
+        return np.zeros(len(filtered), np.float32)
+    core = np.clip(fk.importance_weights(filtered) / np.float32(settings.saturation), 0.0, 1.0)
+    pts = positions[region]
+    size = float(np.linalg.norm(pts.max(0) - pts.min(0)))
+    w = core
+    if settings.grow > 0 and size > 0:
+        w = fk.geodesic_dilate(mesh, core, radius=settings.grow * size)
+    if settings.smooth_iterations:
+        w = fk.smooth(mesh, w, iterations=settings.smooth_iterations)
+    return smoothstep(np.asarray(w, np.float32)).astype(np.float32)
+
+
+def judge(ev, fk, mesh, positions, filtered, info, renders, source_names, outliers):
+    """The search's verdict on its face region (filtered, info: fk.filter_groups'): (status "ok"
+    or "no_face", weights, region, Metrics, message). Adds to ev.warnings when an up axis found
+    by AUTO is not confirmed."""
+    s = ev.settings
+    region = filtered > 0
+    confidence, on_region, agree_dirs, share, seen = agreement(ev, region)
+    landmarks = landmarks_3d(ev, on_region, positions)
+    weights = mirrored(fk, mesh, shape_weights(fk, mesh, filtered, positions, s), landmarks["landmarks"], s.mirror)
+    metrics = Metrics(
+        confidence=round(float(confidence), 4),
+        views=len(ev.views),
+        sampling_views=sum(1 for v in ev.views if v.kind == "sampling"),
+        refine_views=sum(1 for v in ev.views if v.kind == "refine"),
+        renders=renders,
+        boxes=len(ev.boxes),
+        hit_views=ev.hit_views(),
+        agreeing_views=len({b.view for b in on_region}),
+        agreeing_sampling_views=agree_dirs,
+        boxes_on_face=len(on_region),
+        box_share_on_face=round(float(share), 4),
+        facing_views=seen[0] if seen else 0,
+        facing_views_agreeing=seen[1] if seen else 0,
+        sources_agreeing=[source_names[c] if c < len(source_names) else str(c)
+                          for c in sorted({b.cascade for b in on_region})],
+        passes_agreeing=sorted({b.pass_name for b in on_region}),
+        biased_max_score=round(float(info.biased_max_score), 4),
+        group_count=int(info.group_count),
+        kept_groups=[int(g) for g in info.kept_groups],
+        face_vertices=int(region.sum()),
+        important_vertices=int((weights >= 0.5).sum()),
+        vertices=int(len(weights)),
+        outlier_vertices=outliers,
+        warnings=list(ev.warnings),
+        up_axis=s.up_axis,
+        up_axis_detected=ev.up_found,
+        probe_renders=ev.probe_renders,
+        **landmarks
+    )
+    status = "ok"
+    message = (f"face found: {metrics.face_vertices} vertices, confidence {confidence:.2f}, "
+               f"{len(ev.boxes)} boxes in {metrics.views} views")
+    reason = no_face(ev, region, confidence, agree_dirs, s.min_confidence)
+    if reason is not None:
+        status, message = "no_face", reason
+        weights = np.zeros_like(weights)
+        if ev.up_found:
+            # the axis came from landmarks of boxes that, all together, are not a face
+            # (Mr. Fixit's goggles): nothing confirms it
+            metrics.up_axis_detected = False
+            ev.warnings.append(f"no face, so the up axis {s.up_axis} that the detector's "
+                               "landmarks suggested is not confirmed")
+            metrics.warnings = list(ev.warnings)
+    if ev.warnings:
+        message += "; warning: " + "; ".join(ev.warnings)
+    return status, weights, region, metrics, message
