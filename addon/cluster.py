@@ -53,7 +53,8 @@ def run_task(spec):
     per-file timeout or when the client stops the run (a Dask Event polled here). Raises
     RuntimeError when Blender fails without a report of this run (the client's retry runs it
     again, elsewhere when Dask chooses). The report is read as plain JSON (run_id and status
-    only) and returned as such: the workers have no FaceKeep; the client reads it as a
+    only) and returned as such: the workers have no FaceKeep, so the spec (core.formats.TaskSpec)
+    and the report are read by their field names; the client reads the report as a
     core.formats.Report."""
     started = time.time()
     worker = stop = None

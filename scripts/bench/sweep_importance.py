@@ -62,17 +62,16 @@ def main(argv):
         for name in args.samples:
             sample, _ = evaluate.evaluate_sample(name, manifest[name], os.path.join(args.samples_dir, name + ".blend"),
                                                  Settings(), ratios)
-            for q in sample["ratios"]:
-                s, pl = q["simplifier"], q["plain"]
-                row = {"config": text or "default", "constants": values, "sample": name, "ratio": q["ratio"],
-                       "triangles": s["triangles"], "plain_triangles": pl["triangles"],
-                       "features": q.get("simplifier_features_error_ratio"), "face": q["simplifier_face_error_ratio"],
-                       "face_max": q.get("simplifier_face_max_ratio"), "body": q["simplifier_body_error_ratio"],
-                       "image": q.get("simplifier_image_ratio"),
-                       "image_textured": round(s["face_image_error_textured"] / pl["face_image_error_textured"], 4)
-                       if pl.get("face_image_error_textured") else None}
+            for q in sample.ratios:
+                s, pl, vs = q.simplifier, q.plain, q.simplifier_vs_plain
+                row = {"config": text or "default", "constants": values, "sample": name, "ratio": q.ratio,
+                       "triangles": s.triangles, "plain_triangles": pl.triangles,
+                       "features": vs.features_error, "face": vs.face_error, "face_max": vs.face_max,
+                       "body": vs.body_error, "image": vs.image,
+                       "image_textured": round(s.face_image_error_textured / pl.face_image_error_textured, 4)
+                       if pl.face_image_error_textured else None}
                 rows.append(row)
-                print(f"SWEEP {row['config']:40s} {name:18s} {q['ratio']:5.3f} tris {row['triangles']:6d} "
+                print(f"SWEEP {row['config']:40s} {name:18s} {q.ratio:5.3f} tris {row['triangles']:6d} "
                       + " ".join(f"{k} {row[k]:.3f}" if row[k] is not None else f"{k} -"
                                  for k in ("features", "face", "face_max", "body", "image", "image_textured")),
                       flush=True)

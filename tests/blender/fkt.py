@@ -105,4 +105,4 @@ def face_metrics(objects, name, box):
     pos, nor = world_arrays(objects)
     w = group_weights(objects, name)
     q = detection_quality(pos, nor, w, box)
-    return q["precision"], q["recall"], w, pos, inside_box(pos, box)
+    return q.precision, q.recall, w, pos, inside_box(pos, box)

@@ -12,6 +12,7 @@ import bpy
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import fkt  # noqa: E402
+from facekeep.core.formats import Evaluation  # noqa: E402
 
 out = tempfile.mkdtemp()
 cmd = [bpy.app.binary_path, "--background", "--factory-startup", "--python",
@@ -20,7 +21,12 @@ cmd = [bpy.app.binary_path, "--background", "--factory-startup", "--python",
 p = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
 print(p.stderr[-2000:])
 fkt.check(p.returncode == 0, f"evaluate exits 0 ({p.returncode})")
-report = json.load(open(os.path.join(out, "report.json")))
+raw = json.load(open(os.path.join(out, "report.json")))
+fkt.check(raw.get("schema_version") == 1, "report.json carries its schema_version")
+# read as other tools would (plain JSON), and through its class: both say the same
+report = raw
+evaluation = Evaluation.from_dict(raw)
+fkt.check(evaluation.to_dict() == raw, "report.json round-trips through core.formats.Evaluation")
 samples = {s["name"]: s for s in report["samples"]}
 for name in ("makehuman", "victim"):
     s = samples[name]
@@ -44,7 +50,7 @@ for name in ("makehuman", "victim"):
               and simp["body_error"]["mean"] < keep["body_error"]["mean"],
               f"{name}: simplifier face {simp['face_error']['mean']:.3g} < plain's, body {simp['body_error']['mean']:.3g} "
               f"< FaceKeep Decimate's {keep['body_error']['mean']:.3g}")
-    fkt.check("features_error" in simp and "face_image_error_textured" in simp and s.get("verdict"),
+    fkt.check(simp.get("features_error") and simp.get("face_image_error_textured") is not None and s.get("verdict"),
               f"{name}: eyes-nose-mouth error, textured image error and the verdict are reported")
     fkt.check("on the textured close-ups" in s.get("verdict", ""), f"{name}: the verdict reads the textured strip too")
 neg = samples["mrfixit"]["detection"]

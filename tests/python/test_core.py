@@ -275,7 +275,7 @@ def test_report_measures(tmp_path, face_image):
     pos = np.array([[0, 0, 0], [0, -0.1, 0], [5, 5, 5]], np.float32)
     nor = np.array([[0, -1, 0], [0, -1, 0], [0, 1, 0]], np.float32)
     q = report.detection_quality(pos, nor, np.array([1.0, 0.0, 1.0]), {"min": [-1, -1, -1], "max": [1, 1, 1]})
-    assert q["precision"] == 0.5 and q["recall"] == 0.5
+    assert q.precision == 0.5 and q.recall == 0.5
     svg = report.svg_plot([("a", "#000", "", [(0.1, 1e-3), (0.5, 1e-4)])], "t")
     assert svg.startswith("<svg") and "<path" in svg
 

@@ -7,8 +7,9 @@ import pathlib
 import pytest
 
 from facekeep.core import batch, files, formats
-from facekeep.core.formats import (Character, Entry, Job, JobItem, LodLevel, LodReport, ObjectCount, Report,
-                                   Summary)
+from facekeep.core.formats import (Character, DetectionQuality, Entry, ErrorStats, EvalDetection, EvalRow,
+                                   EvalSample, Evaluation, Job, JobItem, LodLevel, LodLink, LodReport, Measure,
+                                   ObjectCount, Report, Summary, TaskSpec, Tradeoff, TradeoffRow, VsPlain)
 
 DOC = pathlib.Path(__file__).resolve().parents[2] / "docs" / "formats.md"
 
@@ -24,7 +25,22 @@ def samples():
     summary = Summary(run_id="R", inputs=1, counts=Summary.count([Entry.of(rep.input, rep.name, rep)]),
                       results=[Entry.of(rep.input, rep.name, rep, "/o/a.report.json")], shard=[0, 2])
     job = Job(run_id="R", output_dir="/o", protect=["/in/a.blend"], lods=[0.5], items=[JobItem("/in/a.blend", "a")])
-    return [rep, summary, job, lods]
+    task = TaskSpec(argv=["blender", "-b"], input="/in/a.blend", report="/o/a.report.json", run_id="R", timeout=60.0,
+                    stop_event="stop-R", submitted=1.5, key="facekeep-a-R", started_queue="facekeep-started-R")
+    link = LodLink(source="Body", ratio=0.25, level=2, triangles=100)
+
+    def measure(e):
+        return Measure(triangles=10, face_error=ErrorStats(e, 2 * e), body_error=ErrorStats(e, e),
+                       features_error=ErrorStats(e, e) if e < 1 else None, face_image_error=0.1, seconds=1.0)
+    row = EvalRow(ratio=0.1, plain=measure(1.0), facekeep=measure(0.5), simplifier=measure(0.25),
+                  facekeep_vs_plain=VsPlain(face_error=0.5, body_error=1.0), simplifier_vs_plain=VsPlain(image=None))
+    evaluation = Evaluation(ratios=[0.1], machine="m", samples=[
+        EvalSample(name="a", title="A", height=1.8, ratios=[row], verdict="v",
+                   detection=EvalDetection(status="ok", confidence=0.9, timings={"total": 2.0},
+                                           quality=DetectionQuality(precision=0.9, recall=0.8)),
+                   tradeoff=Tradeoff(ratio=0.1, default_strength=1.0, rows=[TradeoffRow(strength=0.3)])),
+        EvalSample(name="b", error="FaceKeepError: missing")])
+    return [rep, summary, job, lods, task, link, evaluation]
 
 
 @pytest.mark.parametrize("record", samples(), ids=lambda r: type(r).__name__)
@@ -84,4 +100,11 @@ def test_the_object_property_round_trips_and_reads_older_ones():
     old = StoredResult.from_property({"status": "ok", "metrics_json": '{"up_axis": "Z"}'})
     assert old.metrics == {"up_axis": "Z"} and old.landmark_anchors == {} and old.confidence == 0.0
     assert StoredResult.from_property(None) is None and StoredResult.from_property({"metrics_json": "{bad"}) is not None
+
+
+def test_the_lod_link_reads_from_a_property_and_refuses_what_is_not_one():
+    link = LodLink(source="Body", ratio=0.5, level=1, triangles=7)
+    assert LodLink.from_property(link.to_property()) == link
+    assert LodLink.from_property(None) is None and LodLink.from_property("Body") is None
+    assert LodLink.from_property({"source": "Body", "schema_version": 99}) is None
 

@@ -24,7 +24,7 @@ import bpy
 from ..core import batch as core_batch
 from ..core import files
 from ..core.errors import FaceKeepError
-from ..core.formats import Character, Job, ObjectCount, Report
+from ..core.formats import Character, Job, LodLink, ObjectCount, Report
 from ..core.settings import UP_AXES, Settings
 from . import compat, export, lod, scene_io, write
 from .compat import fix_numpy_bool
@@ -95,7 +95,7 @@ def character(names):
         if not objs:
             raise FaceKeepError("the file holds no mesh object")
         return [objs], {}
-    objs = [o for o in scene_objs if o.type == 'MESH' and "facekeep_lod" not in o]
+    objs = [o for o in scene_objs if o.type == 'MESH' and LodLink.PROPERTY not in o]
     if not objs:
         raise FaceKeepError("the file holds no mesh object")
     groups, left_out = scene_io.character_groups(objs)

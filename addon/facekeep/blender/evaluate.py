@@ -22,6 +22,7 @@ from ..core import files
 from ..core import lod as core_lod
 from ..core import report as rep
 from ..core.errors import FaceKeepError
+from ..core.formats import EvalDetection, EvalRow, EvalSample, Evaluation, Measure, Tradeoff, TradeoffRow, VsPlain
 from ..core.images import heat_colors, ssim
 from . import lod, scene_io, write
 from .job import DetectJob
@@ -97,7 +98,7 @@ def _simplified(objects, group_name, triangles):
         for o, original, me in swapped:
             o.data = original
             bpy.data.meshes.remove(me)
-    restore.seconds = stats["seconds"]
+    restore.seconds = stats.seconds
     return restore
 
 
@@ -105,18 +106,35 @@ def _measure(objects, pos, inside, height, renderer=None, closeup=None, original
              textured=None):
     lod_pos, _, lod_tris = scene_io.world_arrays(objects)
     d = _distances(pos, lod_pos, lod_tris)
-    out = {"triangles": int(len(lod_tris)), "face_error": rep.error_stats(d[inside], height),
-           "body_error": rep.error_stats(d[~inside], height)}
+    out = Measure(triangles=int(len(lod_tris)), face_error=rep.error_stats(d[inside], height),
+                  body_error=rep.error_stats(d[~inside], height))
     if features is not None and features.any():
-        out["features_error"] = rep.error_stats(d[features], height)
+        out.features_error = rep.error_stats(d[features], height)
     image = tex = None
     if renderer is not None:
         image = renderer.render(FRONT, "shading", closeup).image
-        out["face_image_error"] = round(1.0 - ssim(original[crop], image[crop]), 4)
+        out.face_image_error = round(1.0 - ssim(original[crop], image[crop]), 4)
         if textured is not None:
             tex = renderer.render(FRONT, "realistic", closeup).image
-            out["face_image_error_textured"] = round(1.0 - ssim(textured[crop], tex[crop]), 4)
+            out.face_image_error_textured = round(1.0 - ssim(textured[crop], tex[crop]), 4)
     return out, image, tex
+
+
+def _over(value, plain, digits=4):
+    """value / plain rounded, or None where plain is 0."""
+    return round(value / plain, digits) if plain > 0 else None
+
+
+def vs_plain(k, p):
+    """A LOD's errors over plain Decimate's."""
+    out = VsPlain(face_error=_over(k.face_error.mean, p.face_error.mean),
+                  body_error=_over(k.body_error.mean, p.body_error.mean),
+                  face_max=_over(k.face_error.max, p.face_error.max))
+    if p.features_error is not None and k.features_error is not None:
+        out.features_error = _over(k.features_error.mean, p.features_error.mean)
+    if p.face_image_error and k.face_image_error is not None:
+        out.image = _over(k.face_image_error, p.face_image_error)
+    return out
 
 
 def _heat_image(objects, weights_per_object, renderer, pos, box):
@@ -147,10 +165,10 @@ def evaluate_sample(name, entry, path, settings, ratios):
     job = DetectJob(bpy.context, settings, objects=objects)
     result = job.run(report=lambda m: None)
     weights = np.concatenate([write.group_weights(o, settings.group_name) for o in objects])
-    det = {"status": result.status, "confidence": result.metrics.confidence, "boxes": result.metrics.boxes,
-           "views": result.metrics.views, "seconds": round(time.perf_counter() - t0, 2),
-           "biased_max_score": result.metrics.biased_max_score, "timings": result.timings}
-    sample = {"name": name, "title": entry.get("title", name), "detection": det, "ratios": [], "height": height}
+    det = EvalDetection(status=result.status, confidence=result.metrics.confidence, boxes=result.metrics.boxes,
+                        views=result.metrics.views, seconds=round(time.perf_counter() - t0, 2),
+                        biased_max_score=result.metrics.biased_max_score, timings=result.timings)
+    sample = EvalSample(name=name, title=entry.get("title", name), detection=det, height=height)
     pictures = {"closeups": {}, "closeups_textured": {}}
     shown = scene_io.rendered_objects(bpy.context)
     # the pictures at 384 px: enough for SSIM of the face, a third of the time of 512 (user's other settings kept)
@@ -159,64 +177,53 @@ def evaluate_sample(name, entry, path, settings, ratios):
         pictures["heat"] = _heat_image(objects, per_object, renderer, pos, box)
         if box is None:  # a negative: detection only
             return sample, pictures
-        det["quality"] = rep.detection_quality(pos, nor, weights, box)
+        det.quality = rep.detection_quality(pos, nor, weights, box)
         inside = rep.inside_box(pos, box)
         features = core_lod.feature_region(pos, result.metrics.landmarks)
-        det["feature_vertices"] = int(features.sum())
+        det.feature_vertices = int(features.sum())
         closeup = _face_frame(box)
         original = renderer.render(FRONT, "shading", closeup)
         textured = renderer.render(FRONT, "realistic", closeup).image
         crop = _crop(original, box, original.image.shape)
         for ratio in ratios:
-            row = {"ratio": ratio}
+            row = EvalRow(ratio=ratio)
             imgs, imgs_tex = [original.image], [textured]
             for mode in ("plain", "facekeep", "simplifier"):
                 t = time.perf_counter()
                 if mode == "simplifier":  # at the triangle count plain Decimate reached
-                    remove = _simplified(objects, settings.group_name, row["plain"]["triangles"])
+                    remove = _simplified(objects, settings.group_name, row.plain.triangles)
                 else:
                     remove = _decimate(objects, mode, ratio, settings, height)
                 try:
-                    row[mode], img, tex = _measure(objects, pos, inside, height, renderer, closeup, original.image,
-                                                   crop, features, textured)
+                    measure, img, tex = _measure(objects, pos, inside, height, renderer, closeup, original.image,
+                                                 crop, features, textured)
                 finally:
                     remove()
-                row[mode]["seconds"] = round(time.perf_counter() - t, 3)
+                measure.seconds = round(time.perf_counter() - t, 3)
+                setattr(row, mode, measure)
                 imgs.append(img)
                 imgs_tex.append(tex)
-            p = row["plain"]
-            for mode, prefix in (("facekeep", ""), ("simplifier", "simplifier_")):
-                k = row[mode]
-                for key in ("face_error", "body_error", "features_error"):
-                    if key in p and p[key]["mean"] > 0:
-                        row[f"{prefix}{key}_ratio"] = round(k[key]["mean"] / p[key]["mean"], 4)
-                    elif key != "features_error":
-                        row[f"{prefix}{key}_ratio"] = None
-                if p["face_error"]["max"] > 0:
-                    row[f"{prefix}face_max_ratio"] = round(k["face_error"]["max"] / p["face_error"]["max"], 4)
-                if p["face_image_error"] > 0:
-                    row[f"{prefix}image_ratio"] = round(k["face_image_error"] / p["face_image_error"], 4)
-            sample["ratios"].append(row)
+            row.facekeep_vs_plain = vs_plain(row.facekeep, row.plain)
+            row.simplifier_vs_plain = vs_plain(row.simplifier, row.plain)
+            sample.ratios.append(row)
             pictures["closeups"][ratio] = imgs
             pictures["closeups_textured"][ratio] = imgs_tex
-        sample["verdict"] = verdict(sample["ratios"])
+        sample.verdict = verdict(sample.ratios)
         # the mapping's trade-off: face against body error for several strengths at one ratio
         ratio = 0.1 if 0.1 in ratios else ratios[len(ratios) // 2]
-        plain = next(r["plain"] for r in sample["ratios"] if r["ratio"] == ratio)
-        rows = []
+        plain = next(r.plain for r in sample.ratios if r.ratio == ratio)
+        sample.tradeoff = Tradeoff(ratio=ratio, default_strength=write.DECIMATE_STRENGTH)
         for strength in STRENGTHS:
             remove = _decimate(objects, "facekeep", ratio, settings, height, strength)
             try:
                 m, _, _ = _measure(objects, pos, inside, height)
             finally:
                 remove()
-            rows.append({"strength": strength, "face_error": m["face_error"]["mean"],
-                         "body_error": m["body_error"]["mean"],
-                         "face_ratio": round(m["face_error"]["mean"] / max(plain["face_error"]["mean"], 1e-12), 4),
-                         "body_ratio": round(m["body_error"]["mean"] / max(plain["body_error"]["mean"], 1e-12), 4),
-                         "triangles": m["triangles"]})
-        sample["tradeoff"] = {"ratio": ratio, "default_strength": write.DECIMATE_STRENGTH, "rows": rows}
-    sample["seconds"] = round(time.perf_counter() - t0, 2)
+            sample.tradeoff.rows.append(TradeoffRow(
+                strength=strength, face_error=m.face_error.mean, body_error=m.body_error.mean,
+                face_ratio=round(m.face_error.mean / max(plain.face_error.mean, 1e-12), 4),
+                body_ratio=round(m.body_error.mean / max(plain.body_error.mean, 1e-12), 4), triangles=m.triangles))
+    sample.seconds = round(time.perf_counter() - t0, 2)
     return sample, pictures
 
 
@@ -227,13 +234,14 @@ def _pick(row, key):
     """The LOD whose face close-up (row[mode][key], 1 - SSIM) is nearest the original among those
     whose body error stays within 1.5x plain's (all, if none does): (pick, why, the others'
     numbers as text)."""
-    plain_body = row["plain"]["body_error"]["mean"]
-    ranked = sorted(LABELS, key=lambda m: row[m][key])
-    fair = [m for m in ranked if plain_body <= 0 or row[m]["body_error"]["mean"] <= 1.5 * plain_body]
+    measures = {m: getattr(row, m) for m in LABELS}
+    plain_body = row.plain.body_error.mean
+    ranked = sorted(LABELS, key=lambda m: getattr(measures[m], key))
+    fair = [m for m in ranked if plain_body <= 0 or measures[m].body_error.mean <= 1.5 * plain_body]
     pick = (fair or ranked)[0]
     why = ("its face close-up is nearest the original" if pick == ranked[0] else
            "the nearest face close-up among the LODs whose body error stays within 1.5x plain's")
-    others = ", ".join(f"{LABELS[m]} {row[m][key]:.3f}" for m in ranked if m != pick)
+    others = ", ".join(f"{LABELS[m]} {getattr(measures[m], key):.3f}" for m in ranked if m != pick)
     return pick, why, others
 
 
@@ -244,17 +252,17 @@ def verdict(rows):
     player sees of a textured character), where they differ."""
     if not rows:
         return ""
-    row = min(rows, key=lambda r: r["ratio"])
-    plain_body = row["plain"]["body_error"]["mean"]
+    row = min(rows, key=lambda r: r.ratio)
+    plain_body = row.plain.body_error.mean
     pick, why, others = _pick(row, "face_image_error")
-    body = row[pick]["body_error"]["mean"] / plain_body if plain_body > 0 else 1.0
-    out = (f"At ratio {row['ratio']:g} a person would pick {LABELS[pick]}: {why} "
-           f"(1 - SSIM {row[pick]['face_image_error']:.3f}; {others}), for {body:.2f}x plain's body error")
-    key = "face_image_error_textured"
-    if all(key in row[m] for m in LABELS):
-        tex, _, others = _pick(row, key)
+    picked = getattr(row, pick)
+    body = picked.body_error.mean / plain_body if plain_body > 0 else 1.0
+    out = (f"At ratio {row.ratio:g} a person would pick {LABELS[pick]}: {why} "
+           f"(1 - SSIM {picked.face_image_error:.3f}; {others}), for {body:.2f}x plain's body error")
+    if all(getattr(row, m).face_image_error_textured is not None for m in LABELS):
+        tex, _, others = _pick(row, "face_image_error_textured")
         out += (f"; on the textured close-ups, {LABELS[tex]}" + (" too" if tex == pick else "") +
-                f" (1 - SSIM {row[tex][key]:.3f}; {others})")
+                f" (1 - SSIM {getattr(row, tex).face_image_error_textured:.3f}; {others})")
     return out + "."
 
 
@@ -277,18 +285,18 @@ def run_evaluate(args):
             sample, pics = evaluate_sample(name, entry, path, settings, sorted(args.ratios, reverse=True))
             samples.append(sample)
             pictures[name] = pics
-            status = sample["detection"]["status"]
+            status = sample.detection.status
         except Exception as exc:  # one broken sample must not stop the report
             failed += 1
-            samples.append({"name": name, "error": f"{type(exc).__name__}: {exc}", "detection": {},
-                            "traceback": traceback.format_exc()})
+            samples.append(EvalSample(name=name, title=name, error=f"{type(exc).__name__}: {exc}",
+                                      traceback=traceback.format_exc()))
             status = "error"
         print(f"[facekeep] evaluate {name}: {status} ({time.perf_counter() - t:.1f} s)", file=sys.stderr, flush=True)
-    report = {"command": "evaluate", "ratios": list(args.ratios), "settings": settings.to_dict(),
-              "decimate": {"cap": write.DECIMATE_CAP, "strength": write.DECIMATE_STRENGTH},
-              "machine": f"{platform.node()} · {os.cpu_count()} cores · Blender {bpy.app.version_string}",
-              "samples": samples}
-    files.write_json(os.path.join(args.output_dir, "report.json"), report)
+    report = Evaluation(ratios=list(args.ratios), settings=settings.to_dict(),
+                        decimate={"cap": write.DECIMATE_CAP, "strength": write.DECIMATE_STRENGTH},
+                        machine=f"{platform.node()} · {os.cpu_count()} cores · Blender {bpy.app.version_string}",
+                        samples=samples)
+    files.write_json(os.path.join(args.output_dir, "report.json"), report.to_dict())
     html_path = files.write_text(os.path.join(args.output_dir, "report.html"), rep.render_html(report, pictures))
     print(f"[facekeep] report: {html_path}", file=sys.stderr, flush=True)
     return 1 if failed else 0

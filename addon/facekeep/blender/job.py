@@ -4,6 +4,7 @@ import time
 import bpy
 
 from ..core.errors import FaceKeepError
+from ..core.formats import StoredResult
 from ..core.pipeline import Detection
 from . import scene_io, write
 from .render import BlenderRenderer
@@ -69,7 +70,7 @@ class DetectJob:
         for obj in written:
             info = write.stored(obj)
             info.seconds = result.timings["total"]
-            obj["facekeep"] = info.to_property()
+            obj[StoredResult.PROPERTY] = info.to_property()
         self.result = result
         return result
 

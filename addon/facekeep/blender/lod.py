@@ -15,7 +15,7 @@ import numpy as np
 
 from ..core import lod as core_lod
 from ..core.errors import FaceKeepError
-from ..core.formats import LodLevel, LodReport
+from ..core.formats import LodLevel, LodLink, LodReport, StoredResult
 from . import compat, write
 
 SUFFIX = "_LOD"
@@ -229,8 +229,8 @@ def existing_lods(obj_name):
     their source), not by their names (Blender may have cut or numbered those)."""
     out = []
     for o in bpy.data.objects:
-        link = o.get("facekeep_lod")
-        if link is not None and hasattr(link, "get") and link.get("source") == obj_name:
+        link = LodLink.from_property(o.get(LodLink.PROPERTY))
+        if link is not None and link.source == obj_name:
             out.append(o)
     return out
 
@@ -281,7 +281,8 @@ def plan_lods(objects, group_name, ratios, factor=None, keep_positions=False, na
     character per ratio (so the budget moves between objects: the eyes, the head, the body).
     Returns [(ratio, {object name: (wedges, triangles (t, 3) wedge indices, positions (W, 3)
     object space, source triangles, resample: (triangle (W,) into w.triangles or -1, weights
-    (W, 3)), where a moved wedge's UVs are read)}, stats)] per ratio."""
+    (W, 3)), where a moved wedge's UVs are read)}, core.formats.LodLevel with the simplifier's
+    numbers)] per ratio."""
     if native is None:
         from .. import _native as native
     factor = core_lod.IMPORTANCE_FACTOR if factor is None else factor
@@ -333,9 +334,10 @@ def plan_lods(objects, group_name, ratios, factor=None, keep_positions=False, na
             near = near_all[s0:s0 + len(w.positions)]
             resample = (np.where(near >= 0, near - t0, -1), res.resample_weights[s0:s0 + len(w.positions)])
             per_object[o.name] = (w, res.triangles[mine] - s0, local, source_all[mine] - t0, resample)
-        plans.append((ratio, per_object, {"triangles": int(len(res.triangles)), "target_triangles": target,
-                                          "input_triangles": int(len(triangles)), "duplicate_triangles": duplicates,
-                                          "error": float(res.error), "seconds": round(seconds, 4)}))
+        plans.append((ratio, per_object, LodLevel(ratio=ratio, triangles=int(len(res.triangles)),
+                                                  target_triangles=target, input_triangles=int(len(triangles)),
+                                                  duplicate_triangles=duplicates, error=float(res.error),
+                                                  seconds=round(seconds, 4))))
     return plans
 
 
@@ -459,7 +461,7 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
     objects made and those the budget left no triangle: no LOD of them at that ratio; its notes).
     Nothing changes when it raises (bad input is checked first)."""
     ratios = tuple(ratios)
-    objects = [o for o in objects if o.type == 'MESH' and len(o.data.polygons) and "facekeep_lod" not in o]
+    objects = [o for o in objects if o.type == 'MESH' and len(o.data.polygons) and LodLink.PROPERTY not in o]
     if not objects:
         raise FaceKeepError("no mesh with faces to make LODs of")
     plans = plan_lods(objects, group_name, ratios, factor)
@@ -472,7 +474,7 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
     coll = lod_collection(context, root.name)
     report = LodReport()
     unbound = {}  # object -> the bound modifiers left off its LODs
-    for k, (ratio, per_object, stats) in enumerate(plans, start=1):
+    for k, (ratio, per_object, level) in enumerate(plans, start=1):
         made, dropped = [], []
         for o in objects:
             w, tri, local, source, resample = per_object[o.name]
@@ -483,9 +485,8 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
             lod = o.copy()
             lod.data = me
             lod.name = lod_name(o.name, k)
-            for key in ("facekeep",):
-                if key in lod:
-                    del lod[key]
+            if StoredResult.PROPERTY in lod:
+                del lod[StoredResult.PROPERTY]
             for m in list(lod.modifiers):
                 if m.name == write.MODIFIER_NAME:
                     lod.modifiers.remove(m)
@@ -506,14 +507,14 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
             moved = np.empty((len(kept), 3), np.float32)
             me.vertices.foreach_get("co", moved.ravel())
             _copy_shape_keys(o, lod, kept, moved)
-            lod["facekeep_lod"] = {"source": o.name, "ratio": ratio, "level": k, "triangles": int(len(tri))}
+            lod[LodLink.PROPERTY] = LodLink(source=o.name, ratio=ratio, level=k, triangles=int(len(tri))).to_property()
             for c in list(lod.users_collection):
                 c.objects.unlink(lod)
             coll.objects.link(lod)
             made.append(lod.name)
             if progress:
                 progress(k, len(plans))
-        report.ratios.append(LodLevel(ratio=ratio, level=k, objects=made, dropped=dropped, **stats))
+        report.ratios.append(dataclasses.replace(level, level=k, objects=made, dropped=dropped))
     # what a viewer or an exporter draws: the triangles after the modifiers (a Subdivision
     # multiplies the simplified base mesh's, and not in proportion), of the LODs and the original
     context.view_layer.update()

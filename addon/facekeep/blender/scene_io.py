@@ -5,6 +5,7 @@ import bpy
 import numpy as np
 
 from ..core.errors import FaceKeepError
+from ..core.formats import LodLink
 
 RENDERABLE = {'MESH', 'CURVE', 'SURFACE', 'FONT', 'META'}
 WORLD_LIMIT = 1e17  # the largest coordinate the native core takes (native/src/check.h)
@@ -44,7 +45,7 @@ def character_objects(context, scope="ACTIVE_CHILDREN", names=None):
         objs = [active] if active.type == 'MESH' else []
         objs += [o for o in active.children_recursive if o.type == 'MESH']
     # the LODs FaceKeep made (children of the same armature) are not part of the character
-    objs = [o for o in objs if o.type == 'MESH' and (names or "facekeep_lod" not in o)]
+    objs = [o for o in objs if o.type == 'MESH' and (names or LodLink.PROPERTY not in o)]
     if not objs:
         raise FaceKeepError("the selection holds no mesh object")
     for o in objs:

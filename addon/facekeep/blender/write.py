@@ -57,7 +57,7 @@ def group_weights(obj, name):
 def store_metrics(obj, result, settings, group_name, anchors=None):
     """The run's metrics on obj (core.formats.StoredResult); anchors: the landmarks tied to the
     mesh's own vertices (scene_io.landmark_anchors), which Make LODs reads in the rest pose."""
-    obj["facekeep"] = StoredResult(
+    obj[StoredResult.PROPERTY] = StoredResult(
         status=result.status, confidence=float(result.metrics.confidence), boxes=int(result.metrics.boxes),
         views=int(result.metrics.views), renders=int(result.metrics.renders),
         face_vertices=int(result.metrics.face_vertices), seconds=float(sum(result.timings.values())),
@@ -67,7 +67,7 @@ def store_metrics(obj, result, settings, group_name, anchors=None):
 
 def stored(obj):
     """The StoredResult Detect Face left on obj, or None."""
-    return StoredResult.from_property(obj.get("facekeep")) if obj is not None else None
+    return StoredResult.from_property(obj.get(StoredResult.PROPERTY)) if obj is not None else None
 
 
 def detected_up(objects, settings):

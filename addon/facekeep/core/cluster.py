@@ -21,7 +21,7 @@ import os
 import sys
 
 from . import batch, files
-from .formats import Entry, Summary
+from .formats import Entry, Summary, TaskSpec
 
 DONE = ("ok", "no_face")
 
@@ -92,11 +92,11 @@ def is_done(item, options):
 
 
 def task_spec(task):
-    """What travels to the worker: plain data (a worker needs no FaceKeep of its own)."""
-    return {"argv": task.argv(), "input": task.input, "report": batch.report_path(task.output_dir, task.name),
-            "run_id": task.run_id, "timeout": task.timeout, "stop_event": task.stop_event,
-            "submitted": task.submitted, "key": task_key(task.name, task.run_id),
-            "started_queue": started_queue(task.run_id)}
+    """What travels to the worker: a core.formats.TaskSpec as plain data (a worker needs no FaceKeep
+    of its own, so it reads the fields by name)."""
+    return TaskSpec(argv=task.argv(), input=task.input, report=batch.report_path(task.output_dir, task.name),
+                run_id=task.run_id, timeout=task.timeout, stop_event=task.stop_event, submitted=task.submitted,
+                key=task_key(task.name, task.run_id), started_queue=started_queue(task.run_id)).to_dict()
 
 
 def task_key(name, run_id):

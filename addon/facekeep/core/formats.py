@@ -4,8 +4,11 @@ to_dict / from_dict, and a schema_version in every file (as glTF's asset.version
     NAME.report.json   Report      one input of a batch run
     summary.json       Summary     the whole run, an Entry per input
     worker job file    Job         what the coordinator hands a worker (items: JobItem)
+    cluster task       TaskSpec    what a cluster client hands a Dask worker for one input
     report "lods"      LodReport   what Make LODs made, a LodLevel per ratio
     obj["facekeep"]    StoredResult  what Detect Face left on each character object
+    obj["facekeep_lod"] LodLink    which object and ratio a LOD object was made of
+    report.json        Evaluation  `facekeep evaluate` on the samples, an EvalSample each
 
 Readers go through these classes; other tools may read the files by the field list, which
 docs/formats.md holds, generated from the classes (`python3 -m facekeep.core.formats`; a test
@@ -244,6 +247,21 @@ class Job(Record):
         return {k: getattr(self, k) for k in self.OUTPUT_OPTIONS}
 
 
+@dataclasses.dataclass
+class TaskSpec(Record):
+    """What a cluster client hands a Dask worker for one input (core.cluster.task_spec; the
+    worker's side is addon/cluster.py run_task)."""
+    argv: typing.List[str] = _doc([], "the Blender command line that processes the input")
+    input: str = _doc("", "the input file")
+    report: str = _doc("", "where the input's report will be")
+    run_id: str = _doc("", "the run")
+    timeout: float = _doc(0.0, "seconds the Blender may run before it is stopped")
+    stop_event: str = _doc("", "the Dask Event the client sets to stop the run's tasks")
+    submitted: float = _doc(0.0, "when the client submitted it (Unix time)")
+    key: str = _doc("", "the task's name on the started queue")
+    started_queue: str = _doc("", "the Dask Queue a task puts its key on when it starts")
+
+
 # -- on the object ------------------------------------------------------------------------
 
 @dataclasses.dataclass
@@ -264,6 +282,7 @@ class StoredResult(Record):
     landmark_anchors: dict = _doc({}, "landmark -> {object, vertex, offset}: the landmarks tied to the mesh, "
                                       "which Make LODs reads on the rest pose")
 
+    PROPERTY = "facekeep"  # the custom property's name
     NESTED = ("metrics", "timings", "settings", "landmark_anchors")
 
     def to_property(self):
@@ -292,8 +311,145 @@ class StoredResult(Record):
             return None
 
 
+@dataclasses.dataclass
+class LodLink(Record):
+    """The LOD object's custom property `facekeep_lod`: what it was made of. LODs are found by
+    this link, not by their names (Blender may cut or number those)."""
+    source: str = _doc("", "the object it is a LOD of")
+    ratio: float = _doc(0.0, "the share of the triangles asked for")
+    level: int = _doc(0, "k of `<object>_LOD<k>`")
+    triangles: int = _doc(0, "its triangles when made")
+
+    PROPERTY = "facekeep_lod"  # the custom property's name
+
+    def to_property(self):
+        return self.to_dict()
+
+    @classmethod
+    def from_property(cls, prop):
+        """The LodLink of obj.get("facekeep_lod") (an ID property group or a dict), or None."""
+        if prop is None or not hasattr(prop, "keys"):
+            return None
+        try:
+            return cls.from_dict({k: prop[k] for k in prop.keys()})
+        except (ValueError, TypeError):
+            return None
+
+
+# -- facekeep evaluate --------------------------------------------------------------------
+
+@dataclasses.dataclass
+class ErrorStats(Record):
+    """Distances from the original's vertices to the LOD surface."""
+    mean: float = _doc(0.0, "mean distance to the LOD surface over the model height")
+    max: float = _doc(0.0, "largest distance over the model height")
+
+
+@dataclasses.dataclass
+class DetectionQuality(Record):
+    """How well the weights cover the sample's ground-truth face box (core.report)."""
+    precision: float = _doc(0.0, "share of all importance on vertices inside the face box")
+    recall: float = _doc(0.0, "share of the box's front-facing vertices with importance >= 0.25")
+    face_box_vertices: int = _doc(0, "vertices inside the face box")
+    front_facing_face_vertices: int = _doc(0, "of them, facing the front")
+
+
+@dataclasses.dataclass
+class Measure(Record):
+    """One LOD against the original."""
+    triangles: int = _doc(0, "the LOD's triangles")
+    face_error: ErrorStats = _doc(None, "over the face box's vertices")
+    body_error: ErrorStats = _doc(None, "over every other vertex")
+    features_error: typing.Optional[ErrorStats] = _doc(None, "over the eyes, nose and mouth (within a quarter eye "
+                                                             "distance of the landmarks)")
+    face_image_error: typing.Optional[float] = _doc(None, "1 - SSIM of the untextured face close-ups")
+    face_image_error_textured: typing.Optional[float] = _doc(None, "1 - SSIM of the textured face close-ups")
+    seconds: typing.Optional[float] = _doc(None, "time to make and measure it")
+
+
+@dataclasses.dataclass
+class VsPlain(Record):
+    """A LOD's errors over plain Decimate's (below 1: better); null where plain's is 0."""
+    face_error: typing.Optional[float] = _doc(None, "face mean error ratio")
+    body_error: typing.Optional[float] = _doc(None, "body mean error ratio")
+    features_error: typing.Optional[float] = _doc(None, "eyes-nose-mouth mean error ratio")
+    face_max: typing.Optional[float] = _doc(None, "face max error ratio")
+    image: typing.Optional[float] = _doc(None, "face image error ratio (untextured)")
+
+
+@dataclasses.dataclass
+class EvalRow(Record):
+    """One ratio of one sample."""
+    ratio: float = _doc(0.0, "the share of triangles asked for")
+    plain: Measure = _doc(None, "Blender's Decimate (Collapse) without weights")
+    facekeep: Measure = _doc(None, "Decimate driven by FaceKeep's weights")
+    simplifier: Measure = _doc(None, "FaceKeep's simplifier at plain's triangle count")
+    facekeep_vs_plain: VsPlain = _doc(None, "facekeep over plain")
+    simplifier_vs_plain: VsPlain = _doc(None, "simplifier over plain")
+
+
+@dataclasses.dataclass
+class TradeoffRow(Record):
+    """One Decimate strength."""
+    strength: float = _doc(0.0, "Decimate's factor over the model height")
+    face_error: float = _doc(0.0, "face mean error")
+    body_error: float = _doc(0.0, "body mean error")
+    face_ratio: float = _doc(0.0, "over plain's")
+    body_ratio: float = _doc(0.0, "over plain's")
+    triangles: int = _doc(0, "the LOD's triangles")
+
+
+@dataclasses.dataclass
+class Tradeoff(Record):
+    """Face against body error for several Decimate strengths at one ratio."""
+    ratio: float = _doc(0.0, "the ratio")
+    default_strength: float = _doc(0.0, "the strength FaceKeep uses")
+    rows: typing.List[TradeoffRow] = _doc([], "one per strength")
+
+
+@dataclasses.dataclass
+class EvalDetection(Record):
+    """What the detection found on a sample."""
+    status: str = _doc("", "ok or no_face")
+    confidence: float = _doc(0.0, "as the report's")
+    boxes: int = _doc(0, "as the report's")
+    views: int = _doc(0, "as the report's")
+    seconds: float = _doc(0.0, "the detection's time, file opening included")
+    biased_max_score: float = _doc(0.0, "thesis §3.6.3")
+    timings: typing.Dict[str, float] = _doc({}, "seconds per stage")
+    quality: typing.Optional[DetectionQuality] = _doc(None, "against the face box (none for a negative)")
+    feature_vertices: typing.Optional[int] = _doc(None, "vertices of the eyes-nose-mouth region")
+
+
+@dataclasses.dataclass
+class EvalSample(Record):
+    """One sample of the evaluation."""
+    name: str = _doc("", "the sample (blend_samples/manifest.json)")
+    title: str = _doc("", "its title")
+    height: float = _doc(0.0, "the model's height (errors are over it)")
+    detection: EvalDetection = _doc(None, "what the detection found")
+    ratios: typing.List[EvalRow] = _doc([], "one per ratio, highest first")
+    verdict: str = _doc("", "which LOD a person would pick at the lowest ratio, and why")
+    tradeoff: typing.Optional[Tradeoff] = _doc(None, "the strength trade-off")
+    seconds: float = _doc(0.0, "the sample's time")
+    error: typing.Optional[str] = _doc(None, "why the sample could not be evaluated")
+    traceback: typing.Optional[str] = _doc(None, "that error's traceback")
+
+
+@dataclasses.dataclass
+class Evaluation(Record):
+    """DIR/report.json of `facekeep evaluate` (report.html beside it shows the same)."""
+    command: str = _doc("evaluate", "the command")
+    ratios: typing.List[float] = _doc([], "the ratios")
+    settings: dict = _doc({}, "the detection settings")
+    decimate: dict = _doc({}, "the Decimate mapping's cap and strength")
+    machine: str = _doc("", "host, cores and Blender version")
+    samples: typing.List[EvalSample] = _doc([], "one per sample")
+
+
 FILES = (("NAME.report.json", Report), ("summary.json", Summary), ("worker job file", Job),
-         ('the object property "facekeep" (in the .blend)', StoredResult))
+         ("cluster task", TaskSpec), ('the object property "facekeep" (in the .blend)', StoredResult),
+         ('the object property "facekeep_lod" (in the .blend)', LodLink), ("evaluate's report.json", Evaluation))
 
 
 def describe():
@@ -311,7 +467,10 @@ def describe():
             continue
         seen.add(cls)
         title = f"`{cls.__name__}`" + (f": {where[cls]}" if cls in where else "")
-        lines += [f"## {title}", "", (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else "", "",
+        doc = (cls.__doc__ or "").strip()
+        if doc.startswith(cls.__name__ + "("):  # (the signature dataclasses gives an undocumented class)
+            doc = ""
+        lines += [f"## {title}", "", doc.splitlines()[0] if doc else "", "",
                   "| field | type | default | meaning |", "|---|---|---|---|"]
         hints = typing.get_type_hints(cls)
         for f in dataclasses.fields(cls):

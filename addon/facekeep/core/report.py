@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from .formats import DetectionQuality, ErrorStats
 from .images import encode_png
 
 
@@ -29,14 +30,15 @@ def detection_quality(positions, normals, weights, box, front=(0.0, -1.0, 0.0)):
     total = float(weights.sum())
     precision = float(weights[inside].sum() / total) if total > 0 else 0.0
     recall = float((weights[facing] >= 0.25).mean()) if facing.any() else 0.0
-    return {"precision": round(precision, 4), "recall": round(recall, 4),
-            "face_box_vertices": int(inside.sum()), "front_facing_face_vertices": int(facing.sum())}
+    return DetectionQuality(precision=round(precision, 4), recall=round(recall, 4),
+                            face_box_vertices=int(inside.sum()), front_facing_face_vertices=int(facing.sum()))
 
 
 def error_stats(distances, height):
     if len(distances) == 0:
-        return {"mean": 0.0, "max": 0.0}
-    return {"mean": round(float(np.mean(distances) / height), 7), "max": round(float(np.max(distances) / height), 7)}
+        return ErrorStats(mean=0.0, max=0.0)
+    return ErrorStats(mean=round(float(np.mean(distances) / height), 7),
+                      max=round(float(np.max(distances) / height), 7))
 
 
 def data_uri(img):
@@ -106,7 +108,7 @@ def _f(x, digits=4):
 
 
 def render_html(report, pictures):
-    """report: the evaluation's report.json data; pictures: per sample name a dict with
+    """report: a core.formats.Evaluation (report.json); pictures: per sample name a dict with
     'heat' (image), 'closeups' and 'closeups_textured' {ratio: (original, plain, FaceKeep Decimate,
     FaceKeep simplifier)}."""
     parts = ["<!doctype html><html><head><meta charset='utf-8'><title>FaceKeep evaluation</title>"
@@ -117,56 +119,56 @@ def render_html(report, pictures):
              "vertices to the LOD surface over the model height (face box, eyes-nose-mouth: within a quarter "
              "eye distance of the detected landmarks, rest of the body); the face image errors are 1 − SSIM "
              "between untextured and textured close-ups of the original and the LOD.</p>",
-             f"<p class='note'>{html.escape(report.get('machine', ''))}</p>"]
-    for s in report["samples"]:
-        name = s["name"]
+             f"<p class='note'>{html.escape(report.machine)}</p>"]
+    for s in report.samples:
+        name = s.name
         pics = pictures.get(name, {})
-        det = s["detection"]
-        parts.append(f"<h2>{html.escape(s.get('title', name))}</h2>")
-        if s.get("error"):
-            parts.append(f"<p class='bad'>error: {html.escape(s['error'])}</p>")
+        det = s.detection
+        parts.append(f"<h2>{html.escape(s.title or name)}</h2>")
+        if s.error:
+            parts.append(f"<p class='bad'>error: {html.escape(s.error)}</p>")
             continue
-        q = det.get("quality", {})
-        parts.append(f"<p>Detection: <b>{html.escape(det['status'])}</b>, confidence {det['confidence']:.2f}, "
-                     f"precision {_f(q.get('precision'), 3)}, recall {_f(q.get('recall'), 3)}, "
-                     f"{det['boxes']} boxes in {det['views']} views, {det['seconds']:.1f} s.</p>")
+        q = det.quality
+        parts.append(f"<p>Detection: <b>{html.escape(det.status)}</b>, confidence {det.confidence:.2f}, "
+                     f"precision {_f(q.precision if q else None, 3)}, recall {_f(q.recall if q else None, 3)}, "
+                     f"{det.boxes} boxes in {det.views} views, {det.seconds:.1f} s.</p>")
         if "heat" in pics:
             parts.append(f"<figure><img src='{data_uri(pics['heat'])}'><figcaption>importance (blue 0 → red 1)"
                          "</figcaption></figure>")
-        modes = [m for m in ("plain", "facekeep", "simplifier") if s["ratios"] and m in s["ratios"][0]]
+        modes = [m for m in ("plain", "facekeep", "simplifier") if s.ratios and getattr(s.ratios[0], m) is not None]
         names = {"plain": "plain", "facekeep": "FK Decimate", "simplifier": "FK simplifier"}
         head = "".join(f"<th>{what} {names[m]}</th>" for what in ("triangles", "face mean", "face max",
                                                                 "eyes-nose-mouth", "body mean", "1−SSIM", "1−SSIM tex.")
                        for m in modes)
         rows = [f"<table><tr><th>ratio</th>{head}</tr>"]
-        for r in s["ratios"]:
+        for r in s.ratios:
             cells = []
-            for get in (lambda x: x["triangles"], lambda x: _f(x["face_error"]["mean"]),
-                        lambda x: _f(x["face_error"]["max"]),
-                        lambda x: _f(x["features_error"]["mean"]) if "features_error" in x else "–",
-                        lambda x: _f(x["body_error"]["mean"]), lambda x: _f(x.get("face_image_error"), 3),
-                        lambda x: _f(x.get("face_image_error_textured"), 3)):
-                cells.extend(f"<td>{get(r[m])}</td>" for m in modes)
-            rows.append(f"<tr><td>{r['ratio']:g}</td>{''.join(cells)}</tr>")
+            for get in (lambda x: x.triangles, lambda x: _f(x.face_error.mean), lambda x: _f(x.face_error.max),
+                        lambda x: _f(x.features_error.mean) if x.features_error is not None else "–",
+                        lambda x: _f(x.body_error.mean), lambda x: _f(x.face_image_error, 3),
+                        lambda x: _f(x.face_image_error_textured, 3)):
+                cells.extend(f"<td>{get(getattr(r, m))}</td>" for m in modes)
+            rows.append(f"<tr><td>{r.ratio:g}</td>{''.join(cells)}</tr>")
         rows.append("</table>")
         parts.extend(rows)
-        if s.get("verdict"):
-            parts.append(f"<p><b>{html.escape(s['verdict'])}</b></p>")
+        if s.verdict:
+            parts.append(f"<p><b>{html.escape(s.verdict)}</b></p>")
         series = []
         for m, dash in (("plain", "6 3"), ("facekeep", "2 2"), ("simplifier", "")):
             if m in modes:
-                series.append((f"face, {names[m]}", "#c33", dash, [(r["ratio"], r[m]["face_error"]["mean"]) for r in s["ratios"]]))
-                series.append((f"body, {names[m]}", "#36c", dash, [(r["ratio"], r[m]["body_error"]["mean"]) for r in s["ratios"]]))
+                for part, colour in (("face", "#c33"), ("body", "#36c")):
+                    series.append((f"{part}, {names[m]}", colour, dash,
+                                   [(r.ratio, getattr(getattr(r, m), part + "_error").mean) for r in s.ratios]))
         parts.append(svg_plot(series, f"{name}: error against ratio"))
-        if s.get("tradeoff"):
+        if s.tradeoff:
             parts.append("<h3>Trade-off at ratio %g: Decimate strength (factor = strength × model height)</h3>"
-                         % s["tradeoff"]["ratio"])
+                         % s.tradeoff.ratio)
             t = ["<table><tr><th>strength</th><th>face error mean</th><th>body error mean</th>"
                  "<th>face ratio vs plain</th><th>body ratio vs plain</th></tr>"]
-            for row in s["tradeoff"]["rows"]:
-                t.append(f"<tr><td>{row['strength']:g}</td><td>{_f(row['face_error'])}</td>"
-                         f"<td>{_f(row['body_error'])}</td><td>{_f(row['face_ratio'], 3)}</td>"
-                         f"<td>{_f(row['body_ratio'], 3)}</td></tr>")
+            for row in s.tradeoff.rows:
+                t.append(f"<tr><td>{row.strength:g}</td><td>{_f(row.face_error)}</td>"
+                         f"<td>{_f(row.body_error)}</td><td>{_f(row.face_ratio, 3)}</td>"
+                         f"<td>{_f(row.body_ratio, 3)}</td></tr>")
             t.append("</table>")
             parts.extend(t)
         for key, kind in (("closeups", "untextured"), ("closeups_textured", "textured")):
