@@ -28,7 +28,8 @@ add_library(facekeep_core STATIC
   src/morphology.cpp
   src/groups.cpp
   src/weights.cpp
-  src/simplify.cpp)
+  src/simplify.cpp
+  src/refit.cpp)
 target_include_directories(facekeep_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(facekeep_core PUBLIC ${OpenCV_LIBS} PRIVATE embree glm::glm OpenMP::OpenMP_CXX Threads::Threads)
