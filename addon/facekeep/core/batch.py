@@ -100,22 +100,15 @@ def _shard(text):
     return k, n
 
 
-def _lods(text):
-    from .lod import parse_ratios
-    try:
-        return parse_ratios(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"--lods: {exc}") from None
-
-
-def _ratios(text):
-    try:
-        values = tuple(float(x) for x in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--ratios takes a comma list of numbers, got {text!r}") from None
-    if not values or not all(0 < v <= 1 for v in values):
-        raise argparse.ArgumentTypeError(f"--ratios must lie in (0, 1], got {text!r}")
-    return values
+def _ratio_option(flag):
+    """An argparse type for a comma list of ratios (core.lod.parse_ratios, as the panel's)."""
+    def parse(text):
+        from .lod import parse_ratios
+        try:
+            return parse_ratios(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(f"{flag}: {exc}") from None
+    return parse
 
 
 def add_settings_options(p):
@@ -168,7 +161,7 @@ def parser():
     det.add_argument("--objects", type=_csv("objects"), default=None, help="names of the character objects")
     det.add_argument("--decimate", type=float, default=None, metavar="RATIO", help="add the Decimate modifier")
     det.add_argument("--export", type=_csv("exports", EXPORTS), default=(), help="comma list of " + ",".join(EXPORTS))
-    det.add_argument("--lods", type=_lods, default=(), metavar="RATIOS",
+    det.add_argument("--lods", type=_ratio_option("--lods"), default=(), metavar="RATIOS",
                      help="add <object>_LOD1, _LOD2, ... at these triangle ratios (e.g. 0.5,0.25,0.1) made by "
                           "FaceKeep's simplifier to the .blend and the glb/fbx exports")
     det.add_argument("--jobs", type=int, default=1, help="Blender processes in parallel")
@@ -184,7 +177,7 @@ def parser():
     ev = sub.add_parser("evaluate", help="decimate samples plainly and with FaceKeep, and measure both")
     ev.add_argument("samples", nargs="+", metavar="SAMPLE", help="sample names from blend_samples/manifest.json")
     ev.add_argument("--output-dir", required=True)
-    ev.add_argument("--ratios", type=_ratios, default=(0.5, 0.25, 0.1, 0.05))
+    ev.add_argument("--ratios", type=_ratio_option("--ratios"), default=(0.5, 0.25, 0.1, 0.05))
     ev.add_argument("--samples-dir", default=None, help="where the built .blend samples are")
     add_settings_options(ev)
     wk = sub.add_parser("worker")  # internal: the coordinator's worker processes

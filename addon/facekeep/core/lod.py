@@ -97,6 +97,10 @@ def feature_region(positions, landmarks):
     return core_weights(positions, landmarks, FEATURE_RADIUS) >= 1.0
 
 
+# Make LODs' ratios when none are given (the panel's default)
+DEFAULT_RATIOS = (0.5, 0.25, 0.1)
+
+
 def parse_ratios(text):
     """'0.5,0.25,0.1' -> (0.5, 0.25, 0.1): each in (0, 1), in the order given."""
     try:

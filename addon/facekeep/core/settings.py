@@ -82,7 +82,7 @@ class Settings:
     refine: bool = setting(True, "close-up views around the found face, scored again", label="Close-ups",
                            panel=True)
     refine_views: int = setting(5, "how many close-up views", range=(0, 9))
-    head_closeups: bool = setting(True, "when the sampling views agree little (confidence < 2 x the minimum), "
+    head_closeups: bool = setting(True, "when the sampling views agree little (as core.verdict.agrees_little says), "
                                   "frame the top of the model from around it")
     head_fraction: float = setting(0.2, "the head close-ups frame this share of the model's height",
                                    range=(0.0, 1.0), open_low=True)

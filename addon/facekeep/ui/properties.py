@@ -2,6 +2,7 @@
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 
+from ..core.lod import DEFAULT_RATIOS
 from ..core.settings import PASSES, Settings, panel_fields
 
 # The cascades the panel offers as check boxes: key -> (file, label); the property is
@@ -66,7 +67,7 @@ class FaceKeepSettings(bpy.types.PropertyGroup):
         **{cascade_property(key): BoolProperty(name=label, default=path in Settings().cascades)
            for key, (path, label) in CASCADE_FILES.items()},
         "lod_ratios": StringProperty(
-            name="LOD Ratios", default="0.5,0.25,0.1",
+            name="LOD Ratios", default=",".join(f"{r:g}" for r in DEFAULT_RATIOS),
             description="Make LODs: the share of the triangles each LOD keeps, comma-separated; "
                         "object_LOD1 gets the first"),
         "scope": EnumProperty(
