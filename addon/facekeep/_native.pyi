@@ -90,6 +90,7 @@ class SimplifyResult:
     positions: NDArray[np.float32] | NDArray[np.float64]
     resample_triangle: NDArray[np.int32]
     resample_weights: NDArray[np.float32]
+    distances: NDArray[np.float32] | None
     collapses: int
     error: float
     input_triangles: int
@@ -98,4 +99,4 @@ def simplify(positions: ArrayLike, triangles: ArrayLike, importance: ArrayLike |
              target_triangles: int = 0, target_ratio: float | None = None, target_error: float = ...,
              importance_factor: float = 0.0, weld_tolerance: float = 1e-6, border_weight: float = 20.0,
              keep_positions: bool = False, refit_iterations: int = 2, refit_reverse_weight: float = 0.5,
-             refit_regularization: float = 0.05) -> SimplifyResult: ...
+             refit_regularization: float = 0.05, measure_distances: bool = False) -> SimplifyResult: ...

@@ -69,6 +69,16 @@ void bind_simplify(py::module_& m) {
                 return out;
             },
             "float32[V, 3]: the barycentric weights of that point on resample_triangle's corners")
+        .def_property_readonly(
+            "distances",
+            [](const BoundResult& r) -> py::object {
+                if (r.distances.empty()) return py::none();
+                py::array_t<float> out(static_cast<py::ssize_t>(r.distances.size()));
+                std::copy(r.distances.begin(), r.distances.end(), out.mutable_data());
+                return std::move(out);
+            },
+            "float32[V] with measure_distances (else None): each input vertex's distance to the result's surface, "
+            "world units (an upper bound found by a walk over the result; NaN where its part left the result)")
         .def_readonly("collapses", &BoundResult::collapses, "edge collapses made")
         .def_readonly("error", &BoundResult::error,
                       "largest collapse error made: RMS distance of its quadric, world units, before importance")
@@ -80,7 +90,7 @@ void bind_simplify(py::module_& m) {
         [](py::object positions, py::object triangles, py::object importance, std::int64_t target_triangles,
            std::optional<double> target_ratio, float target_error, float importance_factor, float weld_tolerance,
            float border_weight, bool keep_positions, int refit_iterations, float refit_reverse_weight,
-           float refit_regularization) {
+           float refit_regularization, bool measure_distances) {
             // float64 positions are simplified relative to their bounding box's centre (in float32
             // that far from the origin they would weld or lose their detail) and shifted back
             BoundResult res;
@@ -131,6 +141,7 @@ void bind_simplify(py::module_& m) {
             opt.refit_iterations = refit_iterations;
             opt.refit_reverse_weight = refit_reverse_weight;
             opt.refit_regularization = refit_regularization;
+            opt.measure_distances = measure_distances;
             const float* wp = importance.is_none() ? nullptr : w.data();
             py::gil_scoped_release release;
             static_cast<SimplifyResult&>(res) = simplify(p.data(), v_count, t.data(), t_count, wp, opt);
@@ -141,11 +152,11 @@ void bind_simplify(py::module_& m) {
         py::arg("target_error") = std::numeric_limits<float>::infinity(), py::arg("importance_factor") = 0.0f,
         py::arg("weld_tolerance") = 1e-6f, py::arg("border_weight") = 20.0f, py::arg("keep_positions") = false,
         py::arg("refit_iterations") = 2, py::arg("refit_reverse_weight") = 0.5f,
-        py::arg("refit_regularization") = 0.05f,
+        py::arg("refit_regularization") = 0.05f, py::arg("measure_distances") = false,
         R"doc(simplify(positions, triangles, importance=None, target_triangles=0, target_ratio=None,
          target_error=inf, importance_factor=0, weld_tolerance=1e-6, border_weight=20,
          keep_positions=False, refit_iterations=2, refit_reverse_weight=0.5,
-         refit_regularization=0.05) -> SimplifyResult
+         refit_regularization=0.05, measure_distances=False) -> SimplifyResult
 
 Edge collapses by quadric error, cost x (1 + importance_factor x importance): the result's
 triangles use a subset of the input's vertices, so everything per vertex survives exactly
@@ -162,7 +173,8 @@ vertices (off open borders) place the survivor where the error is least (result.
 True keeps every vertex where it was. After the collapses, refit_iterations rounds of a
 least-squares fit move the free survivors so the LOD's surface passes nearer the input's and
 back (refit_reverse_weight: the LOD-to-input share; refit_regularization: the pull back to
-where the collapses left them); a move that would flip a triangle is undone.)doc");
+where the collapses left them); a move that would flip a triangle is undone. measure_distances:
+result.distances holds each input vertex's distance to the result's surface.)doc");
 }
 
 }  // namespace facekeep::bind

@@ -181,6 +181,41 @@ void Fit::prepare(const LodView& lod) {
     for (std::uint32_t x = 0; x < n; ++x)  // in no input triangle, or its survivor in no LOD triangle: none
         start_[x] = input_first_[x] == input_first_[x + 1] ? kNone : lod_index_[survivor(lod, x)];
     last_tri_.assign(n, kNone);
+    prepared_ = true;
+}
+
+// From the last round's triangle (the surface moved little), else from the survivor's.
+std::uint32_t Fit::nearest_on_lod(std::uint32_t x, double w[3]) const {
+    const std::uint32_t s = start_[x];
+    if (s == kNone) return kNone;
+    const LodSurface surface{*this};
+    const std::uint32_t hint = last_tri_[x];
+    return nearest(surface, input_at(x), kWalk, [&](auto&& consider, auto&& expand) {
+        if (hint != kNone) consider(hint);
+        else expand(s);
+    }, w);
+}
+
+void Fit::measure(const LodView& lod, const Mesh& mesh, SimplifyResult& out) {
+    if (!prepared_) prepare(lod);
+    const std::size_t n = lod.node.size();
+    for (std::size_t v = 0; v < lod_nodes_.size(); ++v) lod_pos_[v] = lod.node[lod_nodes_[v]].pos;
+    std::vector<float> node_distance(n, std::numeric_limits<float>::quiet_NaN());
+    const LodSurface surface{*this};
+    const auto ln = static_cast<std::int64_t>(n);
+#pragma omp parallel for schedule(dynamic, 4096)
+    for (std::int64_t i = 0; i < ln; ++i) {
+        const auto x = static_cast<std::uint32_t>(i);
+        double w[3];
+        const std::uint32_t t = nearest_on_lod(x, w);
+        if (t == kNone) continue;
+        D3 q(0.0);
+        for (int k = 0; k < 3; ++k) q += w[k] * surface.at(surface.node(t, k));
+        node_distance[x] = static_cast<float>(glm::length(input_at(x) - q));
+    }
+    const auto& node_of = mesh.vertex_node();
+    out.distances.resize(mesh.vertex_count());
+    for (std::size_t i = 0; i < mesh.vertex_count(); ++i) out.distances[i] = node_distance[node_of[i]];
 }
 
 // One round: nearest points both ways, then the free survivors' moves by least squares
@@ -207,7 +242,6 @@ bool Fit::sample_both_ways(const LodView& lod, double reverse_weight) {
     samples_.resize(slots);
     input_samples_ = n;
     for (std::size_t v = 0; v < lod_n; ++v) lod_pos_[v] = lod.node[lod_nodes_[v]].pos;
-    const LodSurface surface{*this};
     const auto ln = static_cast<std::int64_t>(n), lv = static_cast<std::int64_t>(lod_n),
                lt = static_cast<std::int64_t>(live_.size());
 #pragma omp parallel for schedule(dynamic, 4096)
@@ -215,19 +249,11 @@ bool Fit::sample_both_ways(const LodView& lod, double reverse_weight) {
         const auto x = static_cast<std::uint32_t>(i);
         Sample& smp = samples_[x];
         smp.tri = kNone;
-        const std::uint32_t s = start_[x];
-        if (s == kNone) continue;
         double w[3];
-        const D3 p = input_at(x);
-        // from the last round's triangle (the surface moved little), else from the survivor
-        const std::uint32_t hint = last_tri_[x];
-        const std::uint32_t t = nearest(surface, p, kWalk, [&](auto&& consider, auto&& expand) {
-            if (hint != kNone) consider(hint);
-            else expand(s);
-        }, w);
+        const std::uint32_t t = nearest_on_lod(x, w);
         if (t == kNone) continue;
         last_tri_[x] = t;
-        smp = {t, {float(w[0]), float(w[1]), float(w[2])}, to_float(p)};
+        smp = {t, {float(w[0]), float(w[1]), float(w[2])}, to_float(input_at(x))};
     }
 #pragma omp parallel for schedule(dynamic, 4096)
     for (std::int64_t i = 0; i < lv; ++i) {

@@ -31,6 +31,8 @@ public:
     void round(const LodView& lod, double reverse_weight, double regularization);
     // SimplifyResult::resample_triangle/_weights (caller_tris: the caller's triangles).
     void resample(const LodView& lod, const Mesh& mesh, const std::uint32_t* caller_tris, SimplifyResult& out) const;
+    // SimplifyResult::distances, after everything else (the LOD as it is returned).
+    void measure(const LodView& lod, const Mesh& mesh, SimplifyResult& out);
 
 private:
     struct Sample {
@@ -51,6 +53,9 @@ private:
         return c[0] != c[1] && c[1] != c[2] && c[0] != c[2];
     }
     std::uint32_t survivor(const LodView& lod, std::uint32_t x);
+    // the LOD triangle nearest input node x (kNone: none) and the weights of the point on it
+    std::uint32_t nearest_on_lod(std::uint32_t x, double w[3]) const;
+    bool prepared_ = false;
     // the round's steps
     bool sample_both_ways(const LodView& lod, double reverse_weight);
     void normal_equations();

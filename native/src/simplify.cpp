@@ -143,6 +143,7 @@ public:
                            static_cast<double>(opt_.refit_regularization));
         }
         if (!opt_.keep_positions) fit_.resample(lod(), mesh_, caller_tris_, out);
+        if (opt_.measure_distances) fit_.measure(lod(), mesh_, out);
         const auto& node_of = mesh_.vertex_node();
         out.positions = mesh_.positions();  // removed vertices as given, survivors where they went
         const auto& first = mesh_.node_first_vertex();
@@ -176,7 +177,7 @@ private:
     void build(const float* positions, const std::uint32_t* triangles, std::size_t t_count, const float* importance) {
         place_nodes(positions, importance);
         const std::vector<std::uint32_t> degree = triangles_on_nodes(positions, triangles, t_count);
-        if (!opt_.keep_positions) fit_.keep_input(lod(), degree, t_count);
+        if (!opt_.keep_positions || opt_.measure_distances) fit_.keep_input(lod(), degree, t_count);
         node_tris_.resize(node_.size());
         for (std::size_t i = 0; i < node_.size(); ++i) node_tris_[i].reserve(degree[i]);
         for (std::size_t t = 0; t < t_count; ++t)

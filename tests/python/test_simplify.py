@@ -165,3 +165,46 @@ def test_a_weld_tolerance_that_welds_everything_is_refused(fk):
     # a mesh whose every triangle is degenerate as given is no tolerance's fault: an empty result
     flat = np.zeros((3, 3), np.float32)
     assert len(fk.simplify(flat, np.array([[0, 1, 2]]), target_ratio=0.5).triangles) == 0
+
+
+def _exact_distance(p, lod_pos, lod_tris):
+    """Distance from p to the nearest point of the triangles (Ericson's regions, every triangle)."""
+    A, B, C = (lod_pos[lod_tris[:, k]].astype(np.float64) for k in range(3))
+    ab, ac = B - A, C - A
+    d1, d2 = (ab * (p - A)).sum(1), (ac * (p - A)).sum(1)
+    d3, d4 = (ab * (p - B)).sum(1), (ac * (p - B)).sum(1)
+    d5, d6 = (ab * (p - C)).sum(1), (ac * (p - C)).sum(1)
+    vc, vb, va = d1 * d4 - d3 * d2, d5 * d2 - d1 * d6, d3 * d6 - d5 * d4
+    with np.errstate(all="ignore"):
+        s = va + vb + vc
+        q = A + ab * (vb / s)[:, None] + ac * (vc / s)[:, None]  # inside
+        cases = [((d1 <= 0) & (d2 <= 0), A), ((d3 >= 0) & (d4 <= d3), B),
+                 ((vc <= 0) & (d1 >= 0) & (d3 <= 0), A + ab * (d1 / (d1 - d3))[:, None]),
+                 ((d6 >= 0) & (d5 <= d6), C), ((vb <= 0) & (d2 >= 0) & (d6 <= 0), A + ac * (d2 / (d2 - d6))[:, None]),
+                 ((va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0),
+                  B + (C - B) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)))[:, None])]
+        done = np.zeros(len(A), bool)
+        for m, at in cases:
+            m = m & ~done
+            q[m] = at[m]
+            done |= m
+    return float(np.sqrt(((q - p) ** 2).sum(1)).min())
+
+
+def test_distances_to_the_lod_are_measured_and_change_nothing(fk):
+    """measure_distances: each input vertex's distance to the LOD's surface, found by a walk over
+    the LOD, so never below the exact distance (and equal to it on a sphere); the LOD itself is
+    the same as without; a vertex in no triangle has none (NaN)."""
+    pos, tris = sphere(fk, seg=32, noise=0.02)
+    pos = np.r_[pos, [[5.0, 5.0, 5.0]]].astype(np.float32)  # a vertex in no triangle
+    for kw in ({}, {"keep_positions": True}, {"refit_iterations": 0}):
+        r = fk.simplify(pos, tris, target_ratio=0.1, measure_distances=True, **kw)
+        plain = fk.simplify(pos, tris, target_ratio=0.1, **kw)
+        assert plain.distances is None
+        assert np.array_equal(r.triangles, plain.triangles) and np.array_equal(r.positions, plain.positions)
+        d = r.distances
+        assert d.shape == (len(pos),) and np.isnan(d[-1]) and np.isfinite(d[:-1]).all()
+        exact = np.array([_exact_distance(p.astype(np.float64), r.positions, r.triangles) for p in pos[:-1]])
+        assert (d[:-1] >= exact - 1e-6).all()
+        assert np.mean(np.abs(d[:-1] - exact) <= 1e-6) >= 0.95, kw
+        assert d[:-1].max() > 0

@@ -66,6 +66,8 @@ struct SimplifyOptions {
     float refit_reverse_weight = 0.5f;
     // Pull of every moved vertex back to where the collapses left it, per unit of fit weight.
     float refit_regularization = 0.05f;
+    // Measure SimplifyResult::distances (what the LOD's switching distance is chosen by).
+    bool measure_distances = false;
 };
 
 struct SimplifyResult {
@@ -84,6 +86,12 @@ struct SimplifyResult {
     // Decimate's). kNone for a vertex that did not move or is not in the result.
     std::vector<std::uint32_t> resample_triangle;  // #V
     std::vector<float> resample_weights;           // #V by 3
+    // With measure_distances, per caller vertex: the distance from its input position to the
+    // result's surface (world units), found by a walk over the result from the triangles of
+    // the vertex's survivor, so an upper bound of the true distance (equal to it where the
+    // walk's end is the nearest, as almost everywhere on a LOD). NaN for a vertex whose part
+    // left the result (its survivor is in no triangle) or that was in no input triangle.
+    std::vector<float> distances;  // #V, or empty
 };
 
 // positions:  #V by 3 floats, world units, finite, V >= 1.
