@@ -24,6 +24,13 @@ else
   status=1
 fi
 
+echo "== glTF consumers (the LOD-chain test reads the GLBs with them)"
+if bash scripts/build/fetch_consumers.sh; then
+  export FACEKEEP_REQUIRE_CONSUMERS=1
+else
+  status=1
+fi
+
 echo "== blender tests"
 bash tests/blender/run.sh || status=1
 

@@ -13,7 +13,8 @@ REPO=$(pwd)
 ROOT=${FACEKEEP_TRIXIE_ROOT:-/var/cache/facekeep/trixie}
 MIRROR=${FACEKEEP_DEBIAN_MIRROR:-http://deb.debian.org/debian}
 PACKAGES="blender cmake ninja-build g++ pkg-config libopencv-dev opencv-data libembree-dev libglm-dev
-pybind11-dev python3-dev python3-numpy python3-pytest python3-distributed libgtest-dev libgmock-dev libegl1 libgl1-mesa-dri xvfb xauth patchelf"
+pybind11-dev python3-dev python3-numpy python3-pytest python3-distributed libgtest-dev libgmock-dev libegl1 libgl1-mesa-dri xvfb xauth patchelf
+nodejs"
 PACKAGES=$(echo $PACKAGES)  # one line
 t0=$(date +%s)
 
@@ -65,9 +66,12 @@ bind "$REPO" "$ROOT/src"
 mkdir -p "$ROOT/tmp" && chmod 1777 "$ROOT/tmp"
 
 echo "== in Debian 13: $(chroot "$ROOT" blender --version 2>/dev/null | head -1), $(chroot "$ROOT" python3 --version)"
+# the glTF consumers the host installed (build/consumers, pure JavaScript) run on the root's node
+consumers=0
+[ -f build/consumers/.packages ] && consumers=1
 t1=$(date +%s)
 chroot "$ROOT" /usr/bin/env -i HOME=/root PATH=/usr/sbin:/usr/bin:/sbin:/bin LANG=C.UTF-8 \
-    FACEKEEP_BUILD_DIR=build-trixie /bin/bash -c '
+    FACEKEEP_BUILD_DIR=build-trixie FACEKEEP_REQUIRE_CONSUMERS=$consumers /bin/bash -c '
   set -uo pipefail
   cd /src
   status=0

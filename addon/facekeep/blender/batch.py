@@ -187,8 +187,8 @@ def process(path, name, job, settings, out):
                     write.write_weights_file(target, [(o.name, write.group_weights(o, settings.group_name))
                                                       for o in objs], settings.importance, atomic=out.atomic)
                 else:
-                    target = export.export_lod(bpy.context, objs + lod_objects, out.target(name + "." + fmt),
-                                               fmt.upper(), atomic=out.atomic)
+                    target = export.export_lod(bpy.context, objs, out.target(name + "." + fmt), fmt.upper(),
+                                               atomic=out.atomic, lods=lod_objects)
                 outputs.append(target)
             timings["save"] = round(time.perf_counter() - t, 4)
     except BaseException:

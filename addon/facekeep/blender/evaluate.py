@@ -85,7 +85,7 @@ def _simplified(objects, group_name, triangles):
     """Swap FaceKeep's simplifier LOD (about `triangles` over all objects) into the objects'
     meshes; returns a function that puts the originals back and removes the LOD meshes."""
     total = sum(len(lod.wedges(o.data).triangles) for o in objects)
-    (ratio, per_object, stats), = lod.plan_lods(objects, group_name, [min(1.0, triangles / max(total, 1))])
+    ((ratio, per_object, stats),), _ = lod.plan_lods(objects, group_name, [min(1.0, triangles / max(total, 1))])
     swapped = []
     for o in objects:
         w, tri, local, source, resample = per_object[o.name]

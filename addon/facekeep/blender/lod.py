@@ -282,7 +282,8 @@ def plan_lods(objects, group_name, ratios, factor=None, keep_positions=False, na
     Returns [(ratio, {object name: (wedges, triangles (t, 3) wedge indices, positions (W, 3)
     object space, source triangles, resample: (triangle (W,) into w.triangles or -1, weights
     (W, 3)), where a moved wedge's UVs are read)}, core.formats.LodLevel with the simplifier's
-    numbers)] per ratio."""
+    numbers and the level's errors and screen coverage)] per ratio, and the character's size
+    (world units) the coverages use."""
     if native is None:
         from .. import _native as native
     factor = core_lod.IMPORTANCE_FACTOR if factor is None else factor
@@ -303,7 +304,9 @@ def plan_lods(objects, group_name, ratios, factor=None, keep_positions=False, na
     centre = (world64.min(axis=0) + world64.max(axis=0)) / 2 if len(world64) else np.zeros(3)
     positions = (world64 - centre).astype(np.float32)
     triangles = np.concatenate(tris)
-    importance = core_lod.importance(positions, np.concatenate(faces), _landmarks(objects, centre))
+    face = np.concatenate(faces)
+    importance = core_lod.importance(positions, face, _landmarks(objects, centre))
+    size = float(np.ptp(world64, axis=0).max()) if len(world64) else 0.0
     # a face repeated over the same three corners (an exact copy, or one turned the other way:
     # a double-sided card) makes every edge of it non-manifold, which stops the simplifier:
     # the repeats are left out and said
@@ -317,7 +320,7 @@ def plan_lods(objects, group_name, ratios, factor=None, keep_positions=False, na
         target = max(1, int(round(ratio * len(kept_input))))
         try:
             res = native.simplify(positions, triangles[kept_input], importance, target_triangles=target,
-                                  importance_factor=factor, keep_positions=keep_positions)
+                                  importance_factor=factor, keep_positions=keep_positions, measure_distances=True)
         except ValueError as exc:  # what the checks above cannot see (e.g. a world position out of range)
             raise FaceKeepError(f"the character's meshes cannot be simplified: {exc}") from None
         seconds = time.perf_counter() - t
@@ -334,11 +337,17 @@ def plan_lods(objects, group_name, ratios, factor=None, keep_positions=False, na
             near = near_all[s0:s0 + len(w.positions)]
             resample = (np.where(near >= 0, near - t0, -1), res.resample_weights[s0:s0 + len(w.positions)])
             per_object[o.name] = (w, res.triangles[mine] - s0, local, source_all[mine] - t0, resample)
-        plans.append((ratio, per_object, LodLevel(ratio=ratio, triangles=int(len(res.triangles)),
-                                                  target_triangles=target, input_triangles=int(len(triangles)),
-                                                  duplicate_triangles=duplicates, error=float(res.error),
-                                                  seconds=round(seconds, 4))))
-    return plans
+        face_max, body_mean, body_max, unmeasured = core_lod.level_errors(res.distances, face >= 0.5)
+        plans.append((ratio, per_object, LodLevel(
+            ratio=ratio, triangles=int(len(res.triangles)), target_triangles=target,
+            input_triangles=int(len(triangles)), duplicate_triangles=duplicates, error=float(res.error),
+            seconds=round(seconds, 4), face_error=face_max, body_error_mean=body_mean, body_error_max=body_max,
+            unmeasured_vertices=unmeasured,
+            screen_coverage=core_lod.screen_coverage(face_max, body_mean, size))))
+    coverages = core_lod.chain([level.screen_coverage for _, _, level in plans])
+    for (_, _, level), c in zip(plans, coverages):
+        level.screen_coverage = round(c, 6)
+    return plans, size
 
 
 def _repeated_polygons(mesh):
@@ -450,7 +459,16 @@ def report_notes(report):
     for name, mods in sorted(report.unbound_modifiers.items()):
         notes.append(f"{name}: {', '.join(mods)} left off its LODs (bound to the original's vertices, the bind "
                      "would not fit a LOD; bind it again on each LOD if it is needed)")
+    if report.ratios and report.screen_height:
+        notes.append("switch to " + ", ".join(f"LOD{r.level} below {_percent(r.screen_coverage)}" for r in report.ratios)
+                     + f" of the screen height (the character's share of a {report.screen_height}-pixel screen)")
     return notes
+
+
+def _percent(share):
+    """0.0123 -> '1.2 %', 0.5 -> '50 %'."""
+    p = 100.0 * share
+    return f"{p:.2g} %" if p < 10 else f"{p:.0f} %"
 
 
 def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
@@ -464,7 +482,7 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
     objects = [o for o in objects if o.type == 'MESH' and len(o.data.polygons) and LodLink.PROPERTY not in o]
     if not objects:
         raise FaceKeepError("no mesh with faces to make LODs of")
-    plans = plan_lods(objects, group_name, ratios, factor)
+    plans, size = plan_lods(objects, group_name, ratios, factor)
     for o in objects:
         for old in existing_lods(o.name):
             _remove_object(old)
@@ -472,7 +490,7 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
     while root.parent is not None:  # the character's name: its armature's, or the mesh's own
         root = root.parent
     coll = lod_collection(context, root.name)
-    report = LodReport()
+    report = LodReport(screen_height=core_lod.SCREEN_HEIGHT, size=round(size, 6))
     unbound = {}  # object -> the bound modifiers left off its LODs
     for k, (ratio, per_object, level) in enumerate(plans, start=1):
         made, dropped = [], []
@@ -507,7 +525,8 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
             moved = np.empty((len(kept), 3), np.float32)
             me.vertices.foreach_get("co", moved.ravel())
             _copy_shape_keys(o, lod, kept, moved)
-            lod[LodLink.PROPERTY] = LodLink(source=o.name, ratio=ratio, level=k, triangles=int(len(tri))).to_property()
+            lod[LodLink.PROPERTY] = LodLink(source=o.name, ratio=ratio, level=k, triangles=int(len(tri)),
+                                            screen_coverage=level.screen_coverage).to_property()
             for c in list(lod.users_collection):
                 c.objects.unlink(lod)
             coll.objects.link(lod)

@@ -99,6 +99,15 @@ class LodLevel(Record):
     evaluated_triangles: int = _doc(0, "triangles of the LODs as shown (after their modifiers)")
     evaluated_input_triangles: int = _doc(0, "triangles of the character as shown")
     kept: float = _doc(0.0, "evaluated_triangles / evaluated_input_triangles: what the level really keeps")
+    face_error: float = _doc(0.0, "the face's largest distance to this level's surface (world units; the face: "
+                                  "the group's vertices with weight >= 0.5)")
+    body_error_mean: float = _doc(0.0, "the rest's mean distance to this level's surface (world units)")
+    body_error_max: float = _doc(0.0, "the rest's largest distance (world units)")
+    unmeasured_vertices: int = _doc(0, "vertices whose part left this level (no distance)")
+    screen_coverage: float = _doc(1.0, "this level may replace the one before when the character fills less than "
+                                       "this share of the screen height: below it, neither the face error nor the "
+                                       "mean body error reaches a pixel at screen_height (never above the level "
+                                       "before's)")
 
 
 @dataclasses.dataclass
@@ -109,6 +118,8 @@ class LodReport(Record):
     unbound_modifiers: typing.Dict[str, typing.List[str]] = _doc(
         {}, "object -> its modifiers with bind data that were left off its LODs")
     notes: typing.List[str] = _doc([], "what an artist should hear (ratios not reached, objects dropped, ...)")
+    screen_height: int = _doc(0, "the screen height (pixels) the levels' screen_coverage is stated for")
+    size: float = _doc(0.0, "the character's size the coverages use: its bounding box's largest side, world units")
 
 
 # -- one input ----------------------------------------------------------------------------
@@ -319,6 +330,8 @@ class LodLink(Record):
     ratio: float = _doc(0.0, "the share of the triangles asked for")
     level: int = _doc(0, "k of `<object>_LOD<k>`")
     triangles: int = _doc(0, "its triangles when made")
+    screen_coverage: float = _doc(1.0, "below this share of the screen height it may replace the level before "
+                                       "(LodLevel.screen_coverage)")
 
     PROPERTY = "facekeep_lod"  # the custom property's name
 

@@ -113,3 +113,46 @@ def parse_ratios(text):
     if bad:
         raise ValueError(f"LOD ratios must lie between 0 and 1 (exclusive), got {bad[0]}")
     return ratios
+
+
+# -- when a level may replace the one before ----------------------------------------------
+#
+# A level's error, seen on a screen: a character of size S (world units: its bounding box's
+# largest side) that fills a share c of a screen H pixels high shows an error of e world units
+# as e / S x c x H pixels. Below the coverage c = S / (e H) the error is under one pixel. The
+# error that decides is the face's largest (what people notice first: the group's vertices with
+# weight >= 0.5) and the body's mean (its outline as a whole); the level may replace the one
+# before below the smaller of the two coverages. The errors are the distances of the original's
+# vertices to the level's surface (the simplifier's measure_distances).
+
+SCREEN_HEIGHT = 1080  # pixels: the screen the coverages are stated for
+
+
+def level_errors(distances, face):
+    """(the face's largest distance, the body's mean, the body's largest, vertices without a
+    distance) over `distances` (V,) with `face` (V,) bool; the face's is 0 without a face."""
+    d = np.asarray(distances, np.float64)
+    known = np.isfinite(d)
+    face = np.asarray(face, bool) & known
+    body = ~np.asarray(face, bool) & known
+    return (float(d[face].max()) if face.any() else 0.0, float(d[body].mean()) if body.any() else 0.0,
+            float(d[body].max()) if body.any() else 0.0, int((~known).sum()))
+
+
+def screen_coverage(face_max, body_mean, size, screen_height=SCREEN_HEIGHT):
+    """The share of the screen height below which a level with these errors shows neither a
+    face error nor a mean body error of a pixel or more (1.0: anywhere)."""
+    worst = max(face_max, body_mean)
+    if not worst > 0 or not size > 0:
+        return 1.0
+    return float(min(1.0, size / (worst * screen_height)))
+
+
+def chain(coverages):
+    """The coverages of a chain, level by level never above the one before (a coarser level
+    cannot take over before a finer one has)."""
+    out, last = [], 1.0
+    for c in coverages:
+        last = min(last, float(c))
+        out.append(last)
+    return out

@@ -246,7 +246,8 @@ class OBJECT_OT_facekeep_export_weights(_CharacterOperator, bpy.types.Operator, 
 
 
 class OBJECT_OT_facekeep_export_lod(_CharacterOperator, bpy.types.Operator, ExportHelper):
-    """Export the character with its modifiers applied (the decimated LOD)"""
+    """Export the character with its modifiers applied (the decimated LOD), and its Make LODs
+    levels as one LOD chain (FBX: _LOD0.._LODn names; GLB: MSFT_lod)"""
     bl_idname = "object.facekeep_export_lod"
     bl_label = "Export LOD"
     filename_ext = ".glb"
@@ -255,8 +256,9 @@ class OBJECT_OT_facekeep_export_lod(_CharacterOperator, bpy.types.Operator, Expo
     filter_glob: StringProperty(default="*.glb;*.fbx;*.obj", options={'HIDDEN'})
 
     def run(self, context, objects):
-        from ..blender import export
-        path = export.export_lod(context, objects, self.filepath, self.format)
+        from ..blender import export, lod
+        lods = [x for o in objects for x in lod.existing_lods(o.name)]
+        path = export.export_lod(context, objects, self.filepath, self.format, lods=lods)
         self.report({'INFO'}, f"FaceKeep: wrote {os.path.basename(path)}")
         return {'FINISHED'}
 

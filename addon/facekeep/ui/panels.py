@@ -44,10 +44,29 @@ class VIEW3D_PT_facekeep(_FaceKeepPanel, bpy.types.Panel):
         col = layout.column(align=True)
         col.prop(props, "lod_ratios", text="LODs")
         col.operator("object.facekeep_make_lods", text="Make LODs", icon='MOD_DECIM')
+        levels = _lod_levels(obj)
+        if levels:
+            box = layout.box().column(align=True)
+            for link in levels:
+                box.label(text=f"LOD{link.level}: {link.triangles} tris, below {100 * link.screen_coverage:.3g} % "
+                               "of the screen")
         layout.operator("object.facekeep_review", icon='WPAINT_HLT')
         col = layout.column(align=True)
         col.operator("object.facekeep_export_weights", text="Export Weights", icon='EXPORT')
         col.operator("object.facekeep_export_lod", text="Export LOD", icon='EXPORT')
+
+
+def _lod_levels(obj):
+    """The LodLinks of the LODs made of the active object (or of the object a LOD was made
+    of, when the active one is a LOD), level by level."""
+    if obj is None:
+        return []
+    from ..blender.lod import existing_lods
+    from ..core.formats import LodLink
+    own = LodLink.from_property(obj.get(LodLink.PROPERTY))
+    source = own.source if own is not None else obj.name
+    links = [LodLink.from_property(o.get(LodLink.PROPERTY)) for o in existing_lods(source)]
+    return sorted((link for link in links if link is not None), key=lambda link: link.level)
 
 
 class VIEW3D_PT_facekeep_settings(_FaceKeepPanel, bpy.types.Panel):
