@@ -271,7 +271,7 @@ def _watch(client, futures, timeout, on_result, on_error, distributed, started_q
 
 def _run(own, args, rest, t0, run_id, inputs, settings, out, summary_path, distributed, batch, cluster):
     from facekeep.core.formats import Report
-    items = batch.plan(inputs, list(args.inputs), out, args.export)
+    items = batch.plan(inputs, list(args.inputs), out, args.export, levels=batch.level_files(args))
     results, failed = {}, {}  # input -> report of this run / input -> why it has none
     for item in items:
         if item.conflict:

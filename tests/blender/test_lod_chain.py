@@ -116,6 +116,26 @@ def test_the_victims_chain():
     fkt.check(len(parents) == 1 and None not in parents, f"all levels under one parent ({parents})")
 
 
+def test_one_file_per_level():
+    """--lod-files: NAME_LOD0 (the original) .. NAME_LOD3, each one level, no chain in any."""
+    tmp = tempfile.mkdtemp()
+    report = detect(os.path.join(fkt.SAMPLES, "victim.blend"), tmp, "--lods", "0.5,0.25,0.1", "--export", "glb,fbx",
+                    "--lod-files")
+    files = sorted(os.path.basename(p) for p in report.outputs)
+    want = sorted(["victim.blend"] + [f"victim_LOD{k}.{e}" for k in range(4) for e in ("glb", "fbx")])
+    fkt.check(files == want and all(os.path.isfile(p) for p in report.outputs), f"the files are {want} ({files})")
+    counts = []
+    for k in range(4):
+        with open(os.path.join(tmp, f"victim_LOD{k}.glb"), "rb") as f:
+            doc, _ = gltf.read_glb(f.read())
+        names = [n.get("name") for n in doc["nodes"] if "mesh" in n]
+        fkt.check(names == ["Victim" if k == 0 else f"Victim_LOD{k}"] and "MSFT_lod" not in json.dumps(doc),
+                  f"victim_LOD{k}.glb holds that level alone ({names})")
+        counts.append(sum(doc["accessors"][p["indices"]]["count"] // 3 for m in doc["meshes"] for p in m["primitives"]))
+    fkt.check(counts == sorted(counts, reverse=True) and counts[1:] == [r.triangles for r in report.lods.ratios],
+              f"each file's triangles are its level's ({counts})")
+
+
 def test_a_rigged_characters_chain_keeps_its_skin():
     fkt.open_sample("victim")
     meshes = [o for o in bpy.context.view_layer.objects if o.type == 'MESH']

@@ -247,10 +247,22 @@ def test_settings_round_trip():
     (["detect", "a.blend", "--output-dir", "x", "--export", "pdf"], "exports"),
     (["detect", "a.blend", "--output-dir", "x", "--resolution", "8"], "resolution"),
     (["evaluate", "makehuman", "--output-dir", "x", "--ratios", "0.5,2"], "ratios"),
+    (["detect", "a.blend", "--output-dir", "x", "--export", "glb", "--lod-files"], "--lod-files needs --lods"),
 ])
 def test_usage_errors(argv, message):
     with pytest.raises(batch.UsageError, match=message):
         batch.parse(argv)
+
+
+def test_one_file_per_level_is_planned_as_such():
+    args = batch.parse(["detect", "a/x.blend", "--output-dir", "out", "--export", "weights,glb,fbx,obj",
+                        "--lods", "0.5,0.1", "--lod-files"])
+    paths = [p.rsplit("/", 1)[1] for p in batch.output_paths("out", "x", args.export, batch.level_files(args))]
+    assert paths == ["x.blend", "x.weights", "x_LOD0.glb", "x_LOD1.glb", "x_LOD2.glb", "x_LOD0.fbx", "x_LOD1.fbx",
+                     "x_LOD2.fbx", "x.obj", "x.report.json"]
+    assert batch.job_of(args, batch.settings_from(args)).output_options()["lod_files"] is True
+    chained = batch.parse(["detect", "a/x.blend", "--output-dir", "out", "--export", "glb", "--lods", "0.5"])
+    assert batch.level_files(chained) == 0
 
 
 def test_detect_arguments_and_names():

@@ -186,6 +186,11 @@ def process(path, name, job, settings, out):
                     target = out.target(name + ".weights")
                     write.write_weights_file(target, [(o.name, write.group_weights(o, settings.group_name))
                                                       for o in objs], settings.importance, atomic=out.atomic)
+                elif job.lod_files and fmt in core_batch.LEVEL_FILE_EXPORTS and lods:
+                    for k, level in enumerate([objs] + export.levels(objs, lod_objects)):
+                        outputs.append(export.export_lod(bpy.context, level, out.target(f"{name}_LOD{k}.{fmt}"),
+                                                         fmt.upper(), atomic=out.atomic))
+                    continue
                 else:
                     target = export.export_lod(bpy.context, objs, out.target(name + "." + fmt), fmt.upper(),
                                                atomic=out.atomic, lods=lod_objects)

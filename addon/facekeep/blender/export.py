@@ -62,6 +62,15 @@ def chains(objects, lods):
     return [(o, sorted(by_source[o.name], key=lambda x: x[1].level)) for o in objects if o.name in by_source]
 
 
+def levels(objects, lods):
+    """The LOD objects of `objects` level by level: [[level 1's], [level 2's], ...]."""
+    by_level = {}
+    for _, lv in chains(objects, lods):
+        for lod, link in lv:
+            by_level.setdefault(link.level, []).append(lod)
+    return [by_level[k] for k in sorted(by_level)]
+
+
 @contextlib.contextmanager
 def _fbx_names(context, objects, lods):
     """For the export only: each original named `<name>_LOD0`, and the levels that hang from no

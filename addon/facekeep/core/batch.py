@@ -163,7 +163,10 @@ def parser():
     det.add_argument("--export", type=_csv("exports", EXPORTS), default=(), help="comma list of " + ",".join(EXPORTS))
     det.add_argument("--lods", type=_ratio_option("--lods"), default=(), metavar="RATIOS",
                      help="add <object>_LOD1, _LOD2, ... at these triangle ratios (e.g. 0.5,0.25,0.1) made by "
-                          "FaceKeep's simplifier to the .blend and the glb/fbx exports")
+                          "FaceKeep's simplifier to the .blend and the glb/fbx exports (one LOD chain each)")
+    det.add_argument("--lod-files", action="store_true",
+                     help="with --lods: glb/fbx as one file per level, NAME_LOD0 (the original) .. NAME_LOD<n>, "
+                          "for pipelines that import the levels one by one, instead of one chain")
     det.add_argument("--jobs", type=int, default=1, help="Blender processes in parallel")
     det.add_argument("--force", action="store_true",
                      help="replace files in the output folder that FaceKeep did not write or that were changed "
@@ -197,6 +200,8 @@ def parse(argv):
             raise UsageError("--jobs must be >= 1")
         if (args.join or args.name) and len(args.inputs) != 1:
             raise UsageError("--join and --name take exactly one input")
+        if args.lod_files and not args.lods:
+            raise UsageError("--lod-files needs --lods")
         for path in args.inputs:
             if not path.lower().endswith(INPUT_EXTENSIONS):
                 raise UsageError(f"{path}: unsupported input type (use {', '.join(INPUT_EXTENSIONS)})")
@@ -220,11 +225,25 @@ def report_path(output_dir, name):
     return os.path.join(output_dir, name + ".report.json")
 
 
-def output_paths(output_dir, name, exports):
-    """Every file the run writes for one input, the report last."""
+LEVEL_FILE_EXPORTS = ("glb", "fbx")  # the exports --lod-files writes one file per level of
+
+
+def output_paths(output_dir, name, exports, level_files=0):
+    """Every file the run writes for one input, the report last. level_files: the LOD levels
+    (--lods with --lod-files): glb and fbx then as NAME_LOD0 .. NAME_LOD<n>, one per level."""
     ext = {"weights": ".weights", "glb": ".glb", "fbx": ".fbx", "obj": ".obj"}
-    return ([os.path.join(output_dir, name + ".blend")] + [os.path.join(output_dir, name + ext[e]) for e in exports]
-            + [report_path(output_dir, name)])
+    out = [os.path.join(output_dir, name + ".blend")]
+    for e in exports:
+        if level_files and e in LEVEL_FILE_EXPORTS:
+            out += [os.path.join(output_dir, f"{name}_LOD{k}{ext[e]}") for k in range(level_files + 1)]
+        else:
+            out.append(os.path.join(output_dir, name + ext[e]))
+    return out + [report_path(output_dir, name)]
+
+
+def level_files(args):
+    """The LOD levels whose files --lod-files writes (0: one chain per file)."""
+    return len(args.lods) if getattr(args, "lod_files", False) else 0
 
 
 def read_report(path, run_id=None):
@@ -326,16 +345,17 @@ class Item:
         return self.outputs[-1]
 
 
-def plan(inputs, all_inputs, out, exports, names=None):
+def plan(inputs, all_inputs, out, exports, names=None, levels=0):
     """Items for `inputs` (names over `all_inputs`, so shards agree) with their outputs checked:
     an output that is an input, or a file FaceKeep did not write, refuses that input. names:
-    the stems to use for `all_inputs` (a cluster task gets its client's)."""
+    the stems to use for `all_inputs` (a cluster task gets its client's); levels: output_paths'
+    level_files."""
     names = dict(zip(all_inputs, names or output_names(all_inputs, previous_names(out.path),
                                                         stem_limit(out.path))))
     written = out.written()
     items, claimed = [], {}
     for path in inputs:
-        item = Item(path, names[path], output_paths(out.path, names[path], exports))
+        item = Item(path, names[path], output_paths(out.path, names[path], exports, levels))
         for target in item.outputs:
             why = out.conflict(target, written)
             if why is None and target in claimed:
@@ -545,12 +565,14 @@ def output_options(args, settings):
 def job_of(args, settings, **kw):
     """The Job of a run's arguments (kw: the run's own fields: run id, output folder, ...)."""
     return Job(settings=settings.to_dict(), objects=list(args.objects) if args.objects else None,
-               decimate=args.decimate, export=list(args.export), lods=list(args.lods), **kw)
+               decimate=args.decimate, export=list(args.export), lods=list(args.lods),
+               lod_files=bool(getattr(args, "lod_files", False)), **kw)
 
 
 def _run(args, blender, cli, log, t0, out, inputs, summary_path, inline=None):
     settings = settings_from(args)
-    items = plan(inputs, list(args.inputs), out, args.export, names=[args.name] if getattr(args, "name", None) else None)
+    items = plan(inputs, list(args.inputs), out, args.export, names=[args.name] if getattr(args, "name", None) else None,
+                 levels=level_files(args))
     results = {}  # input -> Report of this run
     for item in items:
         if item.conflict:

@@ -245,13 +245,14 @@ class Job(Record):
     decimate: typing.Optional[float] = _doc(None, "--decimate")
     export: typing.List[str] = _doc([], "--export")
     lods: typing.List[float] = _doc([], "--lods")
+    lod_files: bool = _doc(False, "--lod-files: glb/fbx one file per level")
     total: int = _doc(0, "inputs of the whole run (for the progress lines)")
     force: bool = _doc(False, "--force")
     joined: bool = _doc(False, "a task of a cluster run (writes only while its client keeps the run open)")
     coordinator_pid: int = _doc(0, "the coordinator's process (a worker ends with it)")
     items: typing.List[JobItem] = _doc([], "this worker's inputs")
 
-    OUTPUT_OPTIONS = ("settings", "objects", "decimate", "export", "lods")
+    OUTPUT_OPTIONS = ("settings", "objects", "decimate", "export", "lods", "lod_files")
 
     def output_options(self):
         """Every option that changes what is written for an input (a report records them)."""
