@@ -44,7 +44,7 @@ def _done_item(tmp_path, status="ok", options=None):
     with open(blend, "w") as f:
         f.write("BLENDER")
     rep = {"input": str(inp), "name": item.name, "status": status, "options": options or OPTIONS,
-           "outputs": [blend], "input_identity": files.content_identity(str(inp))}
+           "outputs": [blend], "input_identity": files.content_identity(str(inp)).to_dict(versioned=False)}
     with open(item.report, "w") as f:
         json.dump(rep, f)
     return item, inp

@@ -7,7 +7,7 @@ import pathlib
 import pytest
 
 from facekeep.core import batch, files, formats
-from facekeep.core.formats import (Character, DetectionQuality, Entry, ErrorStats, EvalDetection, EvalRow,
+from facekeep.core.formats import (Character, DetectionQuality, Entry, ErrorStats, EvalDetection, EvalRow, Identity,
                                    EvalSample, Evaluation, Job, JobItem, LodLevel, LodLink, LodReport, Measure,
                                    ObjectCount, Report, Summary, TaskSpec, Tradeoff, TradeoffRow, VsPlain)
 
@@ -20,7 +20,7 @@ def samples():
     rep = Report(input="/in/a.blend", name="a", status="ok", message="face found", run_id="R",
                  objects=[ObjectCount(name="Body", vertices=3, face_vertices=1)], confidence=0.9,
                  metrics={"up_axis": "Z"}, seconds={"total": 1.0}, outputs=["/o/a.blend"], lods=lods,
-                 input_identity={"size": 1, "sha256": "x", "stat": [1, 2, 3, 4]}, options={"lods": [0.5]},
+                 input_identity=Identity(size=1, sha256="x", stat=[1, 2, 3, 4]), options={"lods": [0.5]},
                  character=Character(objects=["Body"], left_out={"Prop": "apart"}, groups_screened=2))
     summary = Summary(run_id="R", inputs=1, counts=Summary.count([Entry.of(rep.input, rep.name, rep)]),
                       results=[Entry.of(rep.input, rep.name, rep, "/o/a.report.json")], shard=[0, 2])

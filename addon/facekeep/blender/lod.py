@@ -16,6 +16,7 @@ import numpy as np
 from ..core import lod as core_lod
 from ..core.errors import FaceKeepError
 from ..core.formats import LodLevel, LodLink, LodReport, StoredResult
+from ..core.results import landmark_positions
 from . import compat, write
 
 SUFFIX = "_LOD"
@@ -259,6 +260,7 @@ def _landmarks(objects, centre=(0.0, 0.0, 0.0)):
         if info is None:
             continue
         anchors, found = info.landmark_anchors, info.metrics.get("landmarks") or {}
+        seen = landmark_positions(found)
         out = {}
         for name, mark in found.items():
             a = anchors.get(name)
@@ -267,8 +269,8 @@ def _landmarks(objects, centre=(0.0, 0.0, 0.0)):
                 mw = np.array(src.matrix_world, np.float64)
                 local = np.array(src.data.vertices[int(a["vertex"])].co, np.float64) + np.asarray(a["offset"], float)
                 pos = mw[:3, :3] @ local + mw[:3, 3]
-            elif isinstance(mark, dict) and "position" in mark:
-                pos = np.asarray(mark["position"], np.float64)
+            elif name in seen:
+                pos = seen[name]
             else:
                 continue
             out[name] = dict(mark, position=[float(x) for x in pos - centre])

@@ -6,6 +6,7 @@ import numpy as np
 
 from ..core.errors import FaceKeepError
 from ..core.formats import LodLink
+from ..core.results import landmark_positions
 
 RENDERABLE = {'MESH', 'CURVE', 'SURFACE', 'FONT', 'META'}
 WORLD_LIMIT = 1e17  # the largest coordinate the native core takes (native/src/check.h)
@@ -196,7 +197,7 @@ def landmark_anchors(parts, positions, landmarks):
     tied to the mesh itself: per landmark the object, its nearest original vertex and the
     offset from it in object space. A LOD, made from the rest-pose mesh, puts them back on
     that vertex wherever the pose or the root had moved it."""
-    pts = {k: v["position"] for k, v in (landmarks or {}).items() if isinstance(v, dict) and "position" in v}
+    pts = landmark_positions(landmarks)
     if not pts or not parts:
         return {}
     seen = []  # (part, where each original vertex was seen: world)

@@ -23,6 +23,7 @@ import stat
 import time
 
 from .errors import FaceKeepError
+from .formats import Identity, WrittenFile
 
 TEMP_MARK = ".fk-part-"
 STATE_DIR = ".facekeep"
@@ -128,24 +129,24 @@ def content_identity(path, chunk=1 << 20):
     with open(path, "rb") as f:
         for block in iter(lambda: f.read(chunk), b""):
             h.update(block)
-    return {"size": st.st_size, "sha256": h.hexdigest(), "stat": [st.st_mtime_ns, st.st_ino, st.st_dev,
-                                                                   st.st_ctime_ns]}
+    return Identity(size=st.st_size, sha256=h.hexdigest(), stat=[st.st_mtime_ns, st.st_ino, st.st_dev,
+                                                                 st.st_ctime_ns])
 
 
 def same_content(path, recorded):
-    """Whether the file at `path` is still the content `recorded` (content_identity)."""
-    if not isinstance(recorded, dict):
+    """Whether the file at `path` is still the content `recorded` (a core.formats.Identity)."""
+    if not isinstance(recorded, Identity):
         return False
     try:
         st = os.stat(path)
     except OSError:
         return False
-    if st.st_size != recorded.get("size"):
+    if st.st_size != recorded.size:
         return False
-    if recorded.get("stat") == [st.st_mtime_ns, st.st_ino, st.st_dev, st.st_ctime_ns]:
+    if recorded.stat == [st.st_mtime_ns, st.st_ino, st.st_dev, st.st_ctime_ns]:
         return True
     try:
-        return content_identity(path)["sha256"] == recorded.get("sha256")
+        return content_identity(path).sha256 == recorded.sha256
     except OSError:
         return False
 
@@ -269,7 +270,8 @@ class OutputDir:
         """Note in the ledger that FaceKeep writes `path`, with the identity of `written_file`
         (the temporary name about to be renamed onto it; renaming keeps the identity)."""
         ident = identity(written_file or path)
-        line = json.dumps({"name": os.path.basename(path), "run": self.run_id, "id": ident}) + "\n"
+        line = json.dumps(WrittenFile(name=os.path.basename(path), run=self.run_id,
+                                      id=list(ident) if ident is not None else None).to_dict()) + "\n"
         fd = self._open_state("written", os.O_WRONLY | os.O_APPEND | os.O_CREAT)
         try:
             if not stat.S_ISREG(os.fstat(fd).st_mode):
@@ -295,9 +297,9 @@ class OutputDir:
         end = data.rfind(b"\n") + 1  # a line still being appended waits for the next call
         for line in data[:end].decode("utf-8", errors="replace").splitlines():
             with contextlib.suppress(ValueError, KeyError, TypeError, AttributeError):
-                rec = json.loads(line)
-                ident = rec.get("id")
-                known[str(rec["name"])] = list(ident) if isinstance(ident, list) else None
+                rec = WrittenFile.from_dict(json.loads(line))
+                if rec.name:
+                    known[str(rec.name)] = list(rec.id) if isinstance(rec.id, list) else None
         self._known, self._known_pos = known, pos + end
         return dict(known)
 

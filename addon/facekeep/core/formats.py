@@ -125,6 +125,23 @@ class LodReport(Record):
 # -- one input ----------------------------------------------------------------------------
 
 @dataclasses.dataclass
+class Identity(Record):
+    """A file's content as --resume compares it (core.files.content_identity)."""
+    size: int = _doc(0, "bytes")
+    sha256: str = _doc("", "SHA-256 of the content, hex")
+    stat: typing.List[int] = _doc([], "mtime (ns), inode, device, ctime (ns): when all are unchanged the content "
+                                      "is not hashed again")
+
+
+@dataclasses.dataclass
+class WrittenFile(Record):
+    """One line of DIR/.facekeep/written (JSON lines): a file FaceKeep wrote into the folder."""
+    name: str = _doc("", "its name in the folder")
+    run: typing.Optional[str] = _doc(None, "the run that wrote it")
+    id: typing.Optional[typing.List[int]] = _doc(None, "its identity when written: size, mtime (ns), inode, "
+                                                       "device (a file that no longer has it was changed since)")
+
+@dataclasses.dataclass
 class ObjectCount(Record):
     name: str = _doc("", "the object")
     vertices: int = _doc(0, "its vertices")
@@ -161,7 +178,7 @@ class Report(Record):
     settings: dict = _doc({}, "the detection settings (core.settings.Settings)")
     outputs: typing.List[str] = _doc([], "the files written for this input (absolute paths), the report not included")
     lods: typing.Optional[LodReport] = _doc(None, "what --lods made")
-    input_identity: typing.Optional[dict] = _doc(None, "size, SHA-256 and stat of the input: what --resume compares")
+    input_identity: typing.Optional[Identity] = _doc(None, "the input's content: what --resume compares")
     options: typing.Optional[dict] = _doc(None, "every option that changes the outputs: settings, objects, decimate, "
                                                "export, lods")
     character: typing.Optional[Character] = _doc(None, "which meshes were taken as the character")
@@ -461,7 +478,7 @@ class Evaluation(Record):
     samples: typing.List[EvalSample] = _doc([], "one per sample")
 
 
-FILES = (("NAME.report.json", Report), ("summary.json", Summary), ("worker job file", Job),
+FILES = (("NAME.report.json", Report), ("a line of DIR/.facekeep/written", WrittenFile), ("summary.json", Summary), ("worker job file", Job),
          ("cluster task", TaskSpec), ('the object property "facekeep" (in the .blend)', StoredResult),
          ('the object property "facekeep_lod" (in the .blend)', LodLink), ("evaluate's report.json", Evaluation))
 

@@ -26,6 +26,7 @@ held-out numbers are in docs/measurements.md ("The LOD importance curve"). Witho
 import numpy as np
 
 from .geometry import smoothstep
+from .results import landmark_positions
 
 CORE_LANDMARKS = ("right_eye", "left_eye", "nose_tip", "mouth")
 CORE_RADIUS = 0.25
@@ -47,8 +48,8 @@ def core_weights(positions, landmarks, radius=None):
     """1 within radius x eye distance of the eyes, nose tip and mouth, smoothstep to 0 at
     (1 + CORE_FALLOFF) x that (radius: CORE_RADIUS); all 0 when the landmarks are missing.
     positions (V, 3); landmarks: name -> {position}."""
-    pts = {k: np.asarray(landmarks[k]["position"], np.float64) for k in CORE_LANDMARKS
-           if k in (landmarks or {}) and "position" in landmarks[k]}
+    found = landmark_positions(landmarks)
+    pts = {k: found[k] for k in CORE_LANDMARKS if k in found}
     out = np.zeros(len(positions), np.float32)
     if "right_eye" not in pts or "left_eye" not in pts:
         return out
@@ -66,7 +67,8 @@ def core_weights(positions, landmarks, radius=None):
 def head_weights(positions, landmarks):
     """1 at the landmarks' centre, smoothstep to 0 at HEAD_RADIUS eye distances: the head
     around the face, whose outline a person sees next (0 without landmarks)."""
-    pts = [np.asarray(landmarks[k]["position"], np.float64) for k in CORE_LANDMARKS if k in (landmarks or {})]
+    found = landmark_positions(landmarks)
+    pts = [found[k] for k in CORE_LANDMARKS if k in found]
     out = np.zeros(len(positions), np.float32)
     if HEAD_LEVEL <= 0 or len(pts) < 4:
         return out

@@ -23,6 +23,14 @@ class Landmark(enum.IntEnum):
         return self.name.lower()
 
 
+def landmark_positions(landmarks):
+    """{name: (3,) float64} of Metrics.landmarks (name -> {position, vertex, views}; the object
+    property and the reports hold the same as JSON): where each landmark is, those without a
+    position left out."""
+    return {k: np.asarray(v["position"], np.float64) for k, v in (landmarks or {}).items()
+            if isinstance(v, dict) and v.get("position") is not None}
+
+
 # the landmarks whose agreement decides whether a CNN box counts: the eyes, the nose tip and
 # the mouth (the ears are often hidden)
 CORE_LANDMARKS = (Landmark.RIGHT_EYE, Landmark.LEFT_EYE, Landmark.NOSE_TIP, Landmark.MOUTH)

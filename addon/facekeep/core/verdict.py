@@ -6,7 +6,7 @@ import numpy as np
 
 from .detectors import LANDMARKS
 from .geometry import nearest_axis, smoothstep
-from .results import Metrics
+from .results import Metrics, landmark_positions
 
 # Confidence is full once boxes from this many distinct sampling directions land on the face
 # region. One frontal view gives 3-4 boxes (cascades x passes) from one direction, so the count
@@ -71,7 +71,8 @@ def landmarks_3d(ev, on_region, positions):
                      "views": len({m["view"] for m in votes if m["kind"] == kind})}
     direction = []
     if all(k in out for k in ("right_eye", "left_eye", "mouth")):
-        re, le, mo = (np.asarray(out[k]["position"], np.float64) for k in ("right_eye", "left_eye", "mouth"))
+        found = landmark_positions(out)
+        re, le, mo = (found[k] for k in ("right_eye", "left_eye", "mouth"))
         n = np.cross(le - re, mo - re)  # the normal of the eyes-mouth triangle, turned toward the cameras
         seen = np.sum([ev.views[m["view"]].direction for m in votes], axis=0)
         if np.linalg.norm(n) > 0:
@@ -91,10 +92,10 @@ def mirrored(fk, mesh, weights, landmarks, mirror):
     within the mean length of its edges, so a part without a counterpart (a fringe over one
     eye, a hat brim's side) lends nothing. Unchanged without both eyes (the cascades) and
     with the mirror setting off."""
-    eyes = [landmarks.get(k) for k in ("right_eye", "left_eye")]
-    if not mirror or not all(eyes) or not weights.any():
+    found = landmark_positions(landmarks)
+    if not mirror or not ("right_eye" in found and "left_eye" in found) or not weights.any():
         return weights
-    right, left = (np.asarray(e["position"], np.float64) for e in eyes)
+    right, left = found["right_eye"], found["left_eye"]
     axis = left - right
     if not np.linalg.norm(axis) > 0:
         return weights
