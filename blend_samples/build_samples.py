@@ -148,6 +148,48 @@ def build_victim(tmp):
     return bounds
 
 
+# the MORSE human's legacy materials and the packed images they showed
+HUMAN_RIG_IMAGES = {"male1591": "young_lightskinned_male_diffuse", "eyes": "brown_eye", "jeans01": "jeans_basic_diffuse",
+                    "classic_shoes": "classicshoes_texture_diffuse", "tshirt02": "tshirt02_texture",
+                    "mhair02": "male02_diffuse_black"}
+
+
+def build_morse_human(tmp):
+    """The MORSE human as its package rigs it: the armature (76 bones, MakeHuman's), its six
+    skinned meshes and its walk; the collision boxes, the ground and the lights stay behind.
+    The sample keeps the rig (the only one that does): its root turned to face -Y, posed at the
+    walk's first frame, not normalised (that would bake the rig away)."""
+    path = deb_path("/usr/share/morse/data/robots/human_rig.blend")
+    with bpy.data.libraries.load(path) as (src, dst):
+        dst.objects = [n for n in src.objects if n in ("Human", "HumanSkeleton") or n.startswith("MakeHuman")]
+        dst.images = list(src.images)
+    for o in dst.objects:
+        bpy.context.scene.collection.objects.link(o)
+    bpy.ops.object.make_local(type='ALL')
+    for o in mesh_objects():
+        key = next((k for k in HUMAN_RIG_IMAGES if k in o.name), None)
+        img = next((i for i in bpy.data.images if key and i.name.startswith(HUMAN_RIG_IMAGES[key])), None)
+        if img is None:
+            raise RuntimeError(f"human_rig.blend: no image for {o.name}")
+        o.data.materials.clear()
+        o.data.materials.append(textured_material(o.name.split("-")[-1], img))
+    root = bpy.data.objects["Human"]
+    root.rotation_euler = (0.0, 0.0, math.radians(-90))  # MORSE models face +X
+    arm = bpy.data.objects["HumanSkeleton"]
+    start, end = (int(f) for f in arm.animation_data.action.frame_range)
+    scene = bpy.context.scene
+    scene.frame_start, scene.frame_end = start, end
+    bpy.context.view_layer.update()
+    scene.frame_set(start)
+    for img in bpy.data.images:
+        if img.users == 0:
+            bpy.data.images.remove(img)
+    bpy.data.libraries.remove(bpy.data.libraries[0])
+    dg = bpy.context.evaluated_depsgraph_get()
+    pts = [o.matrix_world @ v.co for o in mesh_objects() for v in o.evaluated_get(dg).to_mesh().vertices]
+    return [[min(p[k] for p in pts) for k in range(3)], [max(p[k] for p in pts) for k in range(3)]]
+
+
 def drop_imported_materials():
     """The converters' materials point at missing textures ($texture_dummy.bmp): remove them."""
     for o in mesh_objects():
@@ -222,6 +264,7 @@ BUILDERS = {
     "ufoai_female_head": build_ufoai_female,
     "canonical_face": build_canonical_face,
     "mrfixit": build_mrfixit,
+    "morse_human": build_morse_human,
 }
 
 

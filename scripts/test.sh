@@ -15,9 +15,9 @@ ctest --test-dir "${FACEKEEP_BUILD_DIR:-build}" --output-on-failure -j2 || statu
 echo "== python tests (pytest, ${FACEKEEP_PYTHON:-/usr/bin/python3})"
 "${FACEKEEP_PYTHON:-/usr/bin/python3}" -m pytest -q tests/python || status=1
 
-echo "== samples (MakeHuman body, MORSE victim, Mr. Fixit)"
+echo "== samples (MakeHuman body, MORSE victim, Mr. Fixit, the rigged MORSE human)"
 if bash blend_samples/fetch.sh core && blender --background --factory-startup --python-exit-code 1 \
-     --python blend_samples/build_samples.py -- makehuman victim mrfixit >/dev/null 2>&1; then
+     --python blend_samples/build_samples.py -- makehuman victim mrfixit morse_human >/dev/null 2>&1; then
   echo "samples ready in blend_samples/cache/"
 else
   echo "samples could not be built" >&2

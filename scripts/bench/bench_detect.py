@@ -53,7 +53,7 @@ def measure(name, entry, path, settings):
         pos, nor, _ = scene_io.world_arrays(objects)
         w = np.concatenate([write.group_weights(o, settings.group_name) for o in objects])
         q = detection_quality(pos, nor, w, entry["face_box"])
-        row.update(precision=q["precision"], recall=q["recall"])
+        row.update(precision=q.precision, recall=q.recall)
     return row
 
 

@@ -104,7 +104,7 @@ def main(argv):
         rgb[max(py - 3, 0):py + 4, max(px - 3, 0):px + 4] = COLOURS[kind]
         print(f"{kind:6s} x {p[0]:10.4f} y {p[1]:10.4f} z {p[2]:10.4f} weight {wmax[k]:.2f}")
     q = report.detection_quality(pos, normals, weights, box)
-    print(f"precision {q['precision']:.3f} recall {q['recall']:.3f} ({q['face_box_vertices']} vertices in the box)")
+    print(f"precision {q.precision:.3f} recall {q.recall:.3f} ({q.face_box_vertices} vertices in the box)")
     out = args.out or os.path.join(os.getcwd(), f"{args.sample}_face_box.png")
     with atomic_path(out) as tmp_out:
         with open(tmp_out, "wb") as f:

@@ -1,6 +1,7 @@
-"""The evaluation command on the MakeHuman body, the MORSE victim and Mr. Fixit (the
-negative) at one ratio: detection precision/recall, FaceKeep's face against plain
-Decimate's, FaceKeep's simplifier against both, the negative's check, and a self-contained HTML report."""
+"""The evaluation command on the MakeHuman body, the MORSE victim, Mr. Fixit (the negative)
+and the rigged MORSE human at one ratio: detection precision/recall, FaceKeep's face against
+plain Decimate's, FaceKeep's simplifier against both, the rigged one in motion, the negative's
+check, and a self-contained HTML report."""
 import json
 import os
 import re
@@ -16,7 +17,7 @@ from facekeep.core.formats import Evaluation  # noqa: E402
 
 out = tempfile.mkdtemp()
 cmd = [bpy.app.binary_path, "--background", "--factory-startup", "--python",
-       os.path.join(fkt.ROOT, "addon", "cli.py"), "--", "evaluate", "makehuman", "victim", "mrfixit",
+       os.path.join(fkt.ROOT, "addon", "cli.py"), "--", "evaluate", "makehuman", "victim", "mrfixit", "morse_human",
        "--output-dir", out, "--ratios", "0.1"]
 p = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
 print(p.stderr[-2000:])
@@ -53,6 +54,18 @@ for name in ("makehuman", "victim"):
     fkt.check(simp.get("features_error") and simp.get("face_image_error_textured") is not None and s.get("verdict"),
               f"{name}: eyes-nose-mouth error, textured image error and the verdict are reported")
     fkt.check("on the textured close-ups" in s.get("verdict", ""), f"{name}: the verdict reads the textured strip too")
+rig = evaluation.samples[[s.name for s in evaluation.samples].index("morse_human")]
+fkt.check(rig.detection.status == "ok" and rig.detection.quality.precision >= 0.9 and rig.detection.quality.recall >= 0.8,
+          f"morse_human: the rigged man's face is found ({rig.detection.status}, {rig.detection.quality})")
+motion = rig.ratios[0].in_motion
+fkt.check(motion is not None and len(motion.simplifier.poses) == 8 and motion.plain.poses == motion.simplifier.poses
+          and abs(motion.simplifier.triangles - motion.plain.triangles) <= 0.02 * motion.plain.triangles,
+          "morse_human: measured in motion, 8 frames of its walk, both LODs at one count")
+fkt.check(motion.simplifier.face_error.mean < motion.plain.face_error.mean and motion.face_vs_plain < 1,
+          f"morse_human: in motion the simplifier's face error is below plain's ({motion.face_vs_plain}x)")
+fkt.check("In motion at ratio 0.1" in open(os.path.join(out, "report.html")).read(), "report.html says it")
+for name in ("makehuman", "victim"):
+    fkt.check(samples[name]["ratios"][0].get("in_motion") is None, f"{name}: not rigged, nothing in motion")
 neg = samples["mrfixit"]["detection"]
 fkt.check(neg["status"] == "no_face" or neg["confidence"] < 0.25,
           f"mrfixit: no face, or confidence below 0.25 ({neg['status']}, {neg['confidence']})")

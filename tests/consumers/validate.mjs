@@ -2,8 +2,9 @@
 // per file ({file, errors, warnings, infos, messages: the first 20}) and exits 1 when any file
 // has an error. NODE_PATH: where gltf-validator is installed.
 import fs from "node:fs";
+import path from "node:path";
 import { createRequire } from "node:module";
-const require = createRequire(process.env.NODE_PATH ? process.env.NODE_PATH + "/" : import.meta.url);
+const require = createRequire(process.env.NODE_PATH ? path.resolve(process.env.NODE_PATH) + "/" : import.meta.url);
 const validator = require("gltf-validator");
 
 let failed = false;

@@ -7,9 +7,9 @@ import pathlib
 import pytest
 
 from facekeep.core import batch, files, formats
-from facekeep.core.formats import (Character, DetectionQuality, Entry, ErrorStats, EvalDetection, EvalRow, Identity,
-                                   EvalSample, Evaluation, Job, JobItem, LodLevel, LodLink, LodReport, Measure,
-                                   ObjectCount, Report, Summary, TaskSpec, Tradeoff, TradeoffRow, VsPlain)
+from facekeep.core.formats import (Character, DetectionQuality, Entry, ErrorStats, EvalDetection, EvalRow, EvalSample,
+                                   Evaluation, Identity, InMotion, Job, JobItem, LodLevel, LodLink, LodReport, Measure,
+                                   MotionMeasure, ObjectCount, Report, Summary, TaskSpec, Tradeoff, TradeoffRow, VsPlain)
 
 DOC = pathlib.Path(__file__).resolve().parents[2] / "docs" / "formats.md"
 
@@ -33,7 +33,10 @@ def samples():
         return Measure(triangles=10, face_error=ErrorStats(e, 2 * e), body_error=ErrorStats(e, e),
                        features_error=ErrorStats(e, e) if e < 1 else None, face_image_error=0.1, seconds=1.0)
     row = EvalRow(ratio=0.1, plain=measure(1.0), facekeep=measure(0.5), simplifier=measure(0.25),
-                  facekeep_vs_plain=VsPlain(face_error=0.5, body_error=1.0), simplifier_vs_plain=VsPlain(image=None))
+                  facekeep_vs_plain=VsPlain(face_error=0.5, body_error=1.0), simplifier_vs_plain=VsPlain(image=None),
+                  in_motion=InMotion(plain=MotionMeasure(poses=["frame 1"], face_error=ErrorStats(1, 2),
+                                                         body_error=ErrorStats(1, 1)),
+                                     simplifier=MotionMeasure(poses=["frame 1"], folds=["knee_L"]), face_vs_plain=0.4))
     evaluation = Evaluation(ratios=[0.1], machine="m", samples=[
         EvalSample(name="a", title="A", height=1.8, ratios=[row], verdict="v",
                    detection=EvalDetection(status="ok", confidence=0.9, timings={"total": 2.0},

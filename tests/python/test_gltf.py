@@ -38,8 +38,7 @@ def test_the_chain_takes_the_levels_out_of_the_scene():
     assert doc["nodes"][0]["children"] == [1] and doc["scenes"][0]["nodes"] == [0, 4]
     assert doc["extensionsUsed"] == ["KHR_materials_emissive_strength", "MSFT_lod"]
     json.dumps(doc)
-    with pytest.raises(ValueError, match="no node 'Head'"):
-        gltf.chain(doc, [("Head", ["Head_LOD1"], [0.5])])
+    assert gltf.chain(doc, [("Head", ["Head_LOD1"], [0.5])]) == []  # (not in the file)
     # nothing to chain: the document is left as it was
     plain = {"nodes": [{"name": "A"}], "scenes": [{"nodes": [0]}]}
     assert gltf.chain(plain, [("A", ["A_LOD1"], [0.5])]) == [] and plain == {"nodes": [{"name": "A"}],

@@ -22,9 +22,10 @@ from ..core import files
 from ..core import lod as core_lod
 from ..core import report as rep
 from ..core.errors import FaceKeepError
-from ..core.formats import EvalDetection, EvalRow, EvalSample, Evaluation, Measure, Tradeoff, TradeoffRow, VsPlain
+from ..core.formats import (EvalDetection, EvalRow, EvalSample, Evaluation, InMotion, Measure, Tradeoff, TradeoffRow,
+                            VsPlain)
 from ..core.images import heat_colors, ssim
-from . import lod, scene_io, write
+from . import lod, motion, scene_io, write
 from .job import DetectJob
 from .render import BlenderRenderer
 
@@ -90,9 +91,11 @@ def _simplified(objects, group_name, triangles):
     for o in objects:
         w, tri, local, source, resample = per_object[o.name]
         if len(tri):
-            me, _ = lod.build_lod_mesh(o, w, tri, local, o.data.name + "_eval_lod", source, resample)
-            swapped.append((o, o.data, me))
+            me, kept = lod.build_lod_mesh(o, w, tri, local, o.data.name + "_eval_lod", source, resample)
+            original = o.data
+            swapped.append((o, original, me))
             o.data = me
+            lod.copy_group_weights(original, o, kept)  # (an armature deforms it as the original)
 
     def restore():
         for o, original, me in swapped:
@@ -100,6 +103,65 @@ def _simplified(objects, group_name, triangles):
             bpy.data.meshes.remove(me)
     restore.seconds = stats.seconds
     return restore
+
+
+def _plain_rigged_lods(objects, ratio):
+    """Plain Decimate as a rigged LOD: each object decimated at its rest pose into a mesh of
+    its own (the vertex groups interpolated by Decimate), a copy of the object with it and the
+    original's armature. Returns (the copies, a function that removes them)."""
+    arm = motion.armature_of(objects)
+    was = arm.data.pose_position
+    arm.data.pose_position = 'REST'
+    made = []
+    try:
+        for o in objects:
+            m = o.modifiers.new("plain Decimate", 'DECIMATE')
+            m.decimate_type, m.ratio, m.use_collapse_triangulate = 'COLLAPSE', ratio, False
+            bpy.context.view_layer.update()
+            dg = bpy.context.evaluated_depsgraph_get()
+            me = bpy.data.meshes.new_from_object(o.evaluated_get(dg), preserve_all_data_layers=True, depsgraph=dg)
+            o.modifiers.remove(m)
+            copy = o.copy()
+            copy.data = me
+            for c in o.users_collection:
+                c.objects.link(copy)
+            made.append(copy)
+    finally:
+        arm.data.pose_position = was
+        bpy.context.view_layer.update()
+
+    def remove():
+        for c in made:
+            me = c.data
+            bpy.data.objects.remove(c, do_unlink=True)
+            bpy.data.meshes.remove(me)
+    return made, remove
+
+
+def in_motion(objects, group_name, ratio, inside, height):
+    """The lowest ratio of a rigged sample in motion: plain Decimate (on the rest mesh, then the
+    armature) and FaceKeep's simplifier at plain's triangle count, each posed through the
+    character's action (core.formats.InMotion)."""
+    plain_objects, remove_plain = _plain_rigged_lods(objects, ratio)
+    try:
+        plain = motion.measure(objects, plain_objects, inside, height)
+    finally:
+        remove_plain()
+    total = sum(len(lod.wedges(o.data).triangles) for o in objects)
+    report = lod.make_lods(bpy.context, objects, [min(1.0, plain.triangles / max(total, 1))], group_name)
+    made = [bpy.data.objects[n] for r in report.ratios for n in r.objects]
+    try:
+        simp = motion.measure(objects, made, inside, height)
+    finally:
+        collections = {c for o in made for c in o.users_collection}
+        for o in objects:
+            for old in lod.existing_lods(o.name):
+                lod._remove_object(old)
+        for c in collections:
+            if not c.objects and c.users <= 1 and c.name.endswith(" LODs"):
+                bpy.data.collections.remove(c)
+    return InMotion(plain=plain, simplifier=simp, face_vs_plain=_over(simp.face_error.mean, plain.face_error.mean),
+                    body_vs_plain=_over(simp.body_error.mean, plain.body_error.mean))
 
 
 def _measure(objects, pos, inside, height, renderer=None, closeup=None, original=None, crop=None, features=None,
@@ -209,6 +271,9 @@ def evaluate_sample(name, entry, path, settings, ratios):
             pictures["closeups"][ratio] = imgs
             pictures["closeups_textured"][ratio] = imgs_tex
         sample.verdict = verdict(sample.ratios)
+        if motion.armature_of(objects) is not None:
+            low = min(sample.ratios, key=lambda r: r.ratio)
+            low.in_motion = in_motion(objects, settings.group_name, low.ratio, inside, height)
         # the mapping's trade-off: face against body error for several strengths at one ratio
         ratio = 0.1 if 0.1 in ratios else ratios[len(ratios) // 2]
         plain = next(r.plain for r in sample.ratios if r.ratio == ratio)

@@ -132,6 +132,20 @@ def _vertex_group_weights(mesh, count):
     return out
 
 
+def copy_group_weights(src_mesh, obj, kept):
+    """Every vertex group of obj (by name, in order) on obj's current mesh: the weights its
+    vertices had as `kept` (their indices) in src_mesh."""
+    names = [g.name for g in obj.vertex_groups]
+    if not names:
+        return
+    weights = _vertex_group_weights(src_mesh, len(names))[kept]
+    for gi, gname in enumerate(names):
+        vg = obj.vertex_groups.get(gname) or obj.vertex_groups.new(name=gname)
+        col = weights[:, gi]
+        for value in np.unique(col[col > 0]):
+            vg.add(np.flatnonzero(col == value).tolist(), float(value), 'REPLACE')
+
+
 def build_lod_mesh(obj, w, triangles, positions, name, source, resample=None):
     """A new mesh for obj: the wedges' triangles (wedge indices), positions (W, 3) object space,
     source: the input triangle (index into w.triangles) each one was; resample: (triangle (W,)
@@ -514,14 +528,8 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
                     unbound.setdefault(o.name, []).append(f"{m.name} ({m.type.replace('_', ' ').title()})")
                     lod.modifiers.remove(m)
             # vertex groups: same names, same order, the kept vertices' weights
-            names = [g.name for g in o.vertex_groups]
-            if names:
-                weights = _vertex_group_weights(o.data, len(names))[kept]
-                for gi, gname in enumerate(names):
-                    vg = lod.vertex_groups.get(gname) or lod.vertex_groups.new(name=gname)
-                    col = weights[:, gi]
-                    for value in np.unique(col[col > 0]):
-                        vg.add(np.flatnonzero(col == value).tolist(), float(value), 'REPLACE')
+            if o.vertex_groups:
+                copy_group_weights(o.data, lod, kept)
                 if o.vertex_groups.active_index >= 0:
                     lod.vertex_groups.active_index = o.vertex_groups.active_index
             moved = np.empty((len(kept), 3), np.float32)

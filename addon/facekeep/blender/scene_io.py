@@ -243,9 +243,9 @@ def character_groups(objects):
     """The candidates for the character among a file's mesh objects, when nobody said which:
     ([group of objects, ...] to try in order, {object name: why it is not the character}).
 
-    A mesh without faces (loose points) is never the character. When meshes are rigged (an
-    Armature modifier or an armature above them), the rigged ones are the character and the
-    rest are props. Otherwise the meshes fall into groups that touch in space (their boxes
+    A mesh without faces (loose points) or hidden from render is never the character. When
+    meshes are rigged (an Armature modifier or an armature above them), the rigged ones are the
+    character and the rest are props. Otherwise the meshes fall into groups that touch in space (their boxes
     meet: a body, its head, eyes, hair and clothes do; a prop standing apart does not), lightest
     first (by faces): one dense prop can no longer make the character a small part of every
     view."""
@@ -255,6 +255,8 @@ def character_groups(objects):
             continue
         if len(o.data.polygons) == 0:
             left_out[o.name] = "no faces (loose points or edges only)"
+        elif o.hide_render:
+            left_out[o.name] = "hidden from render (a helper, such as a rig's collision box)"
         else:
             meshes.append(o)
     if not meshes:

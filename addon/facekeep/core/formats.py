@@ -409,6 +409,27 @@ class VsPlain(Record):
 
 
 @dataclasses.dataclass
+class MotionMeasure(Record):
+    """One LOD of a rigged sample in motion (blender/motion.py)."""
+    poses: typing.List[str] = _doc([], "the poses measured (frames of the character's action, or bent bones)")
+    triangles: int = _doc(0, "the LOD's triangles")
+    face_error: ErrorStats = _doc(None, "over the face box's vertices: the mean over the poses, the largest in any")
+    body_error: ErrorStats = _doc(None, "over every other vertex, the same way")
+    folds: typing.List[str] = _doc([], "bones whose vertices are, in motion, on average farther from the LOD than "
+                                      "the level's mean body error as posed in the file, and twice as far as there")
+
+
+@dataclasses.dataclass
+class InMotion(Record):
+    """A rigged sample's lowest ratio in motion: FaceKeep's simplifier against plain Decimate
+    (applied to the rest mesh, then deformed by the same armature) at the same triangle count."""
+    plain: MotionMeasure = _doc(None, "plain Decimate")
+    simplifier: MotionMeasure = _doc(None, "FaceKeep's simplifier")
+    face_vs_plain: typing.Optional[float] = _doc(None, "the simplifier's mean face error over plain's")
+    body_vs_plain: typing.Optional[float] = _doc(None, "the simplifier's mean body error over plain's")
+
+
+@dataclasses.dataclass
 class EvalRow(Record):
     """One ratio of one sample."""
     ratio: float = _doc(0.0, "the share of triangles asked for")
@@ -417,6 +438,7 @@ class EvalRow(Record):
     simplifier: Measure = _doc(None, "FaceKeep's simplifier at plain's triangle count")
     facekeep_vs_plain: VsPlain = _doc(None, "facekeep over plain")
     simplifier_vs_plain: VsPlain = _doc(None, "simplifier over plain")
+    in_motion: typing.Optional[InMotion] = _doc(None, "rigged samples, the lowest ratio: the same in motion")
 
 
 @dataclasses.dataclass

@@ -46,8 +46,8 @@ def chain(doc, levels):
     """Make the LOD chains of `levels` [(the original's node name, [its levels' node names, most
     detailed first], [their screen coverages])] in the document: the original's node gets
     MSFT_lod ids and MSFT_screencoverage (each level's coverage, then 0: the last level is never
-    culled), the levels' nodes leave the scene and their parents. Returns the names chained; a
-    name the file does not hold is left alone (ValueError when an original is missing)."""
+    culled), the levels' nodes leave the scene and their parents. Returns the originals chained;
+    a name the file does not hold (the exporter leaves out what is hidden) is left alone."""
     nodes = doc.get("nodes", [])
     index = {}
     for i, node in enumerate(nodes):
@@ -55,7 +55,7 @@ def chain(doc, levels):
     chained, taken = [], set()
     for base, names, coverages in levels:
         if base not in index:
-            raise ValueError(f"the glTF file has no node {base!r}")
+            continue
         ids = [(index[n], c) for n, c in zip(names, coverages) if n in index]
         if not ids:
             continue

@@ -41,6 +41,17 @@ def error_stats(distances, height):
                       max=round(float(np.max(distances) / height), 7))
 
 
+def motion_sentence(ratio, m):
+    """In motion, in one sentence (a rigged sample's lowest ratio)."""
+    p, s = m.plain, m.simplifier
+    out = (f"In motion at ratio {ratio:g} ({len(s.poses)} poses: {s.poses[0]} .. {s.poses[-1]}), FaceKeep's "
+           f"simplifier: face {_f(s.face_error.mean)} ({_f(m.face_vs_plain, 3)}x plain Decimate's), body "
+           f"{_f(s.body_error.mean)} ({_f(m.body_vs_plain, 3)}x)")
+    for label, x in (("FaceKeep's simplifier", s), ("plain Decimate", p)):
+        out += f"; {label} folds at {', '.join(x.folds)}" if x.folds else f"; {label} folds nowhere"
+    return out + "."
+
+
 def data_uri(img):
     return "data:image/png;base64," + base64.b64encode(encode_png(img)).decode()
 
@@ -153,6 +164,9 @@ def render_html(report, pictures):
         parts.extend(rows)
         if s.verdict:
             parts.append(f"<p><b>{html.escape(s.verdict)}</b></p>")
+        for r in s.ratios:
+            if r.in_motion is not None:
+                parts.append(f"<p>{html.escape(motion_sentence(r.ratio, r.in_motion))}</p>")
         series = []
         for m, dash in (("plain", "6 3"), ("facekeep", "2 2"), ("simplifier", "")):
             if m in modes:
