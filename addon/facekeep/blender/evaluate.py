@@ -15,7 +15,6 @@ import traceback
 
 import bpy
 import numpy as np
-from mathutils.bvhtree import BVHTree
 
 from ..core import batch as core_batch
 from ..core import files
@@ -32,15 +31,6 @@ from .render import BlenderRenderer
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
 FRONT = np.array([0.0, -1.0, 0.0])
 STRENGTHS = (0.1, 0.3, 1.0, 3.0, 10.0)
-
-
-def _distances(points, lod_pos, lod_tris):
-    tree = BVHTree.FromPolygons(lod_pos.astype(float).tolist(), lod_tris.astype(int).tolist())
-    out = np.empty(len(points))
-    for i, p in enumerate(points.astype(float).tolist()):
-        hit = tree.find_nearest(p)
-        out[i] = hit[3] if hit[0] is not None else np.inf
-    return out
 
 
 def _crop(view, box, shape):
@@ -167,7 +157,7 @@ def in_motion(objects, group_name, ratio, inside, height):
 def _measure(objects, pos, inside, height, renderer=None, closeup=None, original=None, crop=None, features=None,
              textured=None):
     lod_pos, _, lod_tris = scene_io.world_arrays(objects)
-    d = _distances(pos, lod_pos, lod_tris)
+    d = scene_io.surface_distances(pos, lod_pos, lod_tris)
     out = Measure(triangles=int(len(lod_tris)), face_error=rep.error_stats(d[inside], height),
                   body_error=rep.error_stats(d[~inside], height))
     if features is not None and features.any():

@@ -11,7 +11,6 @@ import math
 
 import bpy
 import numpy as np
-from mathutils.bvhtree import BVHTree
 
 from ..core import report as rep
 from ..core.formats import ErrorStats, MotionMeasure
@@ -61,12 +60,7 @@ def poses(armature, count=POSES):
 
 def _distances(points, lod_objects):
     pos, _, tris = scene_io.world_arrays(lod_objects)
-    tree = BVHTree.FromPolygons(pos.astype(float).tolist(), tris.astype(int).tolist())
-    out = np.empty(len(points))
-    for i, p in enumerate(points.astype(float).tolist()):
-        hit = tree.find_nearest(p)
-        out[i] = hit[3] if hit[0] is not None else np.inf
-    return out
+    return scene_io.surface_distances(points, pos, tris)
 
 
 def _dominant_bones(objects):

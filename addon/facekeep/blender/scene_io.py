@@ -97,6 +97,17 @@ def world_arrays(objects):
     return np.concatenate(pos), np.concatenate(nor), np.concatenate(tris)
 
 
+def surface_distances(points, positions, triangles):
+    """Each point's distance to the nearest point of the triangles (mathutils' BVH tree)."""
+    from mathutils.bvhtree import BVHTree
+    tree = BVHTree.FromPolygons(np.asarray(positions, float).tolist(), np.asarray(triangles, int).tolist())
+    out = np.empty(len(points))
+    for i, p in enumerate(np.asarray(points, float).tolist()):
+        hit = tree.find_nearest(p)
+        out[i] = hit[3] if hit[0] is not None else np.inf
+    return out
+
+
 def nearest_map(original_local, evaluated_local):
     """For every original vertex, the nearest evaluated vertex (modifiers that change the count)."""
     from mathutils.kdtree import KDTree
