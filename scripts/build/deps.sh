@@ -7,7 +7,7 @@ PACKAGES=(
   cmake ninja-build g++ pkg-config
   libopencv-dev opencv-data libembree-dev libglm-dev
   pybind11-dev python3-dev python3-numpy python3-pytest python3-distributed patchelf
-  libgtest-dev libgmock-dev libbenchmark-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libmeshoptimizer-dev
   blender assimp-utils
   xvfb xauth debootstrap
 )
