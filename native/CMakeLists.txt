@@ -83,6 +83,7 @@ if(FACEKEEP_BUILD_BENCH)
   find_package(benchmark QUIET)
   if(benchmark_FOUND)
     add_executable(facekeep_bench bench/bench_core.cpp)
+    target_include_directories(facekeep_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/bench)
     find_package(OpenCV 4 REQUIRED COMPONENTS imgcodecs)
     target_link_libraries(facekeep_bench PRIVATE facekeep_core opencv_imgcodecs benchmark::benchmark)
     target_compile_definitions(facekeep_bench PRIVATE

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "facekeep/facekeep.h"
+#include "uv_sphere.h"
 
 using namespace facekeep;
 
@@ -34,30 +35,12 @@ struct Sphere {
     std::size_t tris() const { return triangles.size() / 3; }
 };
 
-// About n vertices: rings x segments with rings ~ segments / 2, poles shared.
+// About n vertices: rings x segments with rings ~ segments / 2, poles shared (uv_sphere.h).
 Sphere make_sphere(std::size_t n) {
     const int seg = static_cast<int>(std::lround(std::sqrt(2.0 * static_cast<double>(n))));
     const int rings = std::max(2, static_cast<int>(n / seg));
     Sphere s;
-    s.positions = {0, 0, -1};
-    for (int i = 1; i < rings; ++i) {
-        double th = M_PI * i / rings - M_PI / 2;
-        for (int j = 0; j < seg; ++j) {
-            double ph = 2 * M_PI * j / seg;
-            s.positions.push_back(static_cast<float>(std::cos(th) * std::cos(ph)));
-            s.positions.push_back(static_cast<float>(std::cos(th) * std::sin(ph)));
-            s.positions.push_back(static_cast<float>(std::sin(th)));
-        }
-    }
-    s.positions.insert(s.positions.end(), {0, 0, 1});
-    const auto top = static_cast<std::uint32_t>(s.vertices() - 1);
-    auto ring = [&](int i, int j) { return static_cast<std::uint32_t>(1 + i * seg + (j % seg)); };
-    for (int j = 0; j < seg; ++j) s.triangles.insert(s.triangles.end(), {0, ring(0, j + 1), ring(0, j)});
-    for (int i = 0; i + 2 < rings; ++i)
-        for (int j = 0; j < seg; ++j)
-            s.triangles.insert(s.triangles.end(), {ring(i, j), ring(i, j + 1), ring(i + 1, j + 1), ring(i, j),
-                                                   ring(i + 1, j + 1), ring(i + 1, j)});
-    for (int j = 0; j < seg; ++j) s.triangles.insert(s.triangles.end(), {top, ring(rings - 2, j), ring(rings - 2, j + 1)});
+    facekeep::bench::uv_sphere(seg, rings, [] { return 1.0; }, s.positions, s.triangles);
     return s;
 }
 

@@ -30,6 +30,7 @@
 
 #include "facekeep/simplify.h"
 #include "simplify_parts.h"
+#include "uv_sphere.h"
 
 namespace {
 
@@ -44,7 +45,7 @@ struct Mesh {
     std::size_t tris() const { return triangles.size() / 3; }
 };
 
-// About `t` triangles: rings x segments, poles shared; noise: radial, relative, seeded.
+// About `t` triangles (uv_sphere.h); noise: radial, relative, seeded.
 Mesh sphere(std::size_t t, double noise) {
     const std::size_t n = t / 2;
     const int seg = static_cast<int>(std::lround(std::sqrt(2.0 * static_cast<double>(n))));
@@ -53,27 +54,8 @@ Mesh sphere(std::size_t t, double noise) {
     s.name = std::string(noise > 0 ? "noisy" : "smooth") + " sphere";
     std::mt19937 rng(2026);
     std::normal_distribution<double> jitter(0.0, noise);
-    auto push = [&](double x, double y, double z) {
-        const double r = noise > 0 ? 1.0 + jitter(rng) : 1.0;
-        s.positions.insert(s.positions.end(), {float(x * r), float(y * r), float(z * r)});
-    };
-    push(0, 0, -1);
-    for (int i = 1; i < rings; ++i) {
-        const double th = M_PI * i / rings - M_PI / 2;
-        for (int j = 0; j < seg; ++j) {
-            const double ph = 2 * M_PI * j / seg;
-            push(std::cos(th) * std::cos(ph), std::cos(th) * std::sin(ph), std::sin(th));
-        }
-    }
-    push(0, 0, 1);
-    const auto top = static_cast<std::uint32_t>(s.vertices() - 1);
-    auto ring = [&](int i, int j) { return static_cast<std::uint32_t>(1 + i * seg + (j % seg)); };
-    for (int j = 0; j < seg; ++j) s.triangles.insert(s.triangles.end(), {0, ring(0, j + 1), ring(0, j)});
-    for (int i = 0; i + 2 < rings; ++i)
-        for (int j = 0; j < seg; ++j)
-            s.triangles.insert(s.triangles.end(), {ring(i, j), ring(i, j + 1), ring(i + 1, j + 1), ring(i, j),
-                                                   ring(i + 1, j + 1), ring(i + 1, j)});
-    for (int j = 0; j < seg; ++j) s.triangles.insert(s.triangles.end(), {top, ring(rings - 2, j), ring(rings - 2, j + 1)});
+    facekeep::bench::uv_sphere(seg, rings, [&] { return noise > 0 ? 1.0 + jitter(rng) : 1.0; }, s.positions,
+                               s.triangles);
     return s;
 }
 

@@ -8,6 +8,7 @@
 #include <set>
 #include <stdexcept>
 
+#include "uv_sphere.h"
 #include "facekeep/simplify.h"
 #include "test_util.h"
 
@@ -50,36 +51,12 @@ std::map<std::pair<std::array<double, 3>, std::array<double, 3>>, int> edge_coun
     return out;
 }
 
-// a closed UV sphere of radius 1 with a little noise along the normal
+// a closed UV sphere of radius 1 with a little noise along the normal (uv_sphere.h)
 test::TriMesh noisy_sphere(int seg, float noise, unsigned seed) {
     test::TriMesh m;
-    const int rings = seg / 2;
     std::mt19937 rng(seed);
     std::uniform_real_distribution<float> u(-noise, noise);
-    auto push = [&](double x, double y, double z) {
-        const double r = 1.0 + u(rng);
-        m.positions.insert(m.positions.end(), {float(r * x), float(r * y), float(r * z)});
-    };
-    push(0, 0, -1);
-    for (int i = 1; i < rings; ++i) {
-        const double th = M_PI * i / rings - M_PI / 2;
-        for (int j = 0; j < seg; ++j) {
-            const double ph = 2 * M_PI * j / seg;
-            push(std::cos(th) * std::cos(ph), std::cos(th) * std::sin(ph), std::sin(th));
-        }
-    }
-    push(0, 0, 1);
-    const auto top = static_cast<std::uint32_t>(m.vertex_count() - 1);
-    auto idx = [&](int r, int s) { return static_cast<std::uint32_t>(1 + r * seg + (s % seg)); };
-    for (int s = 0; s < seg; ++s) {
-        m.triangles.insert(m.triangles.end(), {0u, idx(0, s + 1), idx(0, s)});
-        m.triangles.insert(m.triangles.end(), {top, idx(rings - 2, s), idx(rings - 2, s + 1)});
-    }
-    for (int r = 0; r < rings - 2; ++r)
-        for (int s = 0; s < seg; ++s) {
-            const std::uint32_t a = idx(r, s), b = idx(r, s + 1), c = idx(r + 1, s), d = idx(r + 1, s + 1);
-            m.triangles.insert(m.triangles.end(), {a, b, d, a, d, c});
-        }
+    facekeep::bench::uv_sphere(seg, seg / 2, [&] { return 1.0 + u(rng); }, m.positions, m.triangles);
     return m;
 }
 
