@@ -91,6 +91,7 @@ class SimplifyResult:
     resample_triangle: NDArray[np.int32]
     resample_weights: NDArray[np.float32]
     distances: NDArray[np.float32] | None
+    phases: dict[str, float]
     collapses: int
     error: float
     input_triangles: int

@@ -203,6 +203,9 @@ void compare(const Mesh& m, double ratio, int repeat) {
     std::printf("%-28s %9zu tris -> FaceKeep %8zu in %7.3f s, meshopt %8zu in %7.3f s: time %5.2fx, "
                 "error %.6f / %.6f = %.3fx\n",
                 m.name.c_str(), m.tris(), fk.triangles.size() / 3, a, mo_count / 3, b, a / b, e_fk, e_mo, e_fk / e_mo);
+    const auto& p = fk.phases;  // (the last run's)
+    std::printf("%-28s FaceKeep's phases: weld %.3f, build %.3f, collapse %.3f, refit %.3f, resample %.3f, "
+                "output %.3f s\n", "", p.weld, p.build, p.collapse, p.refit, p.resample, p.output);
     std::fflush(stdout);
 }
 

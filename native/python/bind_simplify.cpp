@@ -79,6 +79,16 @@ void bind_simplify(py::module_& m) {
             },
             "float32[V] with measure_distances (else None): each input vertex's distance to the result's surface, "
             "world units (an upper bound found by a walk over the result; NaN where its part left the result)")
+        .def_property_readonly(
+            "phases",
+            [](const BoundResult& r) {
+                const auto& p = r.phases;
+                py::dict d;
+                d["weld"] = p.weld, d["build"] = p.build, d["collapse"] = p.collapse, d["refit"] = p.refit;
+                d["resample"] = p.resample, d["measure"] = p.measure, d["output"] = p.output;
+                return d;
+            },
+            "seconds per phase: weld, build (quadrics, kinds, first prices), collapse, refit, resample, measure, output")
         .def_readonly("collapses", &BoundResult::collapses, "edge collapses made")
         .def_readonly("error", &BoundResult::error,
                       "largest collapse error made: RMS distance of its quadric, world units, before importance")

@@ -15,6 +15,7 @@
 #include "facekeep/simplify.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 
@@ -27,6 +28,13 @@ namespace facekeep {
 namespace {
 
 using namespace simplify_detail;
+
+double since(std::chrono::steady_clock::time_point& t) {
+    const auto now = std::chrono::steady_clock::now();
+    const double s = std::chrono::duration<double>(now - t).count();
+    t = now;
+    return s;
+}
 
 // A 4-ary min-heap of nodes keyed by their best collapse's cost, with each node's place
 // kept, so a node's key is updated in place: one entry per node, never a stale one.
@@ -112,11 +120,14 @@ public:
           caller_tris_(triangles),
           mesh_(positions, vertex_count, triangles, triangle_count, options.weld_tolerance, /*connectivity=*/false),
           heap_(mesh_.node_count()) {
+        phases_.weld = since(clock_);
         build(positions, triangles, triangle_count, importance);
+        phases_.build = since(clock_);
     }
 
     SimplifyResult run() {
         SimplifyResult out;
+        out.phases = phases_;
         out.input_triangles = live_triangles_;
         const double max_error = static_cast<double>(opt_.target_error);
         while (live_triangles_ > opt_.target_triangles && !heap_.empty()) {
@@ -136,14 +147,18 @@ public:
             ++out.collapses;
             out.error = std::max(out.error, static_cast<float>(error));
         }
+        out.phases.collapse = since(clock_);
         if (!opt_.keep_positions && out.collapses > 0 && opt_.refit_iterations > 0) {
             fit_.prepare(lod());
             for (int round = 0; round < opt_.refit_iterations; ++round)
                 fit_.round(lod(), static_cast<double>(opt_.refit_reverse_weight),
                            static_cast<double>(opt_.refit_regularization));
         }
+        out.phases.refit = since(clock_);
         if (!opt_.keep_positions) fit_.resample(lod(), mesh_, caller_tris_, out);
+        out.phases.resample = since(clock_);
         if (opt_.measure_distances) fit_.measure(lod(), mesh_, out);
+        out.phases.measure = since(clock_);
         const auto& node_of = mesh_.vertex_node();
         out.positions = mesh_.positions();  // removed vertices as given, survivors where they went
         const auto& first = mesh_.node_first_vertex();
@@ -166,6 +181,7 @@ public:
                 for (int k = 0; k < 3; ++k) out.triangles.push_back(tri_[6 * t + 3 + k]);
                 out.source.push_back(static_cast<std::uint32_t>(t));
             }
+        out.phases.output = since(clock_);
         return out;
     }
 
@@ -571,6 +587,9 @@ private:
     }
 
 
+    // (first: the clock starts before the weld, the first thing the constructor does)
+    std::chrono::steady_clock::time_point clock_ = std::chrono::steady_clock::now();
+    SimplifyResult::Phases phases_;
     SimplifyOptions opt_;
     const std::uint32_t* caller_tris_;  // the caller's triangles (its vertex indices), as given
     Mesh mesh_;

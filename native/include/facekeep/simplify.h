@@ -92,6 +92,10 @@ struct SimplifyResult {
     // walk's end is the nearest, as almost everywhere on a LOD). NaN for a vertex whose part
     // left the result (its survivor is in no triangle) or that was in no input triangle.
     std::vector<float> distances;  // #V, or empty
+    // Where the time went, seconds per phase (a benchmark's counters).
+    struct Phases {
+        double weld = 0, build = 0, collapse = 0, refit = 0, resample = 0, measure = 0, output = 0;
+    } phases;
 };
 
 // positions:  #V by 3 floats, world units, finite, V >= 1.
