@@ -82,10 +82,10 @@ def _simplified(objects, group_name, triangles):
         w, tri, local, source, resample = per_object[o.name]
         if len(tri):
             me, kept = lod.build_lod_mesh(o, w, tri, local, o.data.name + "_eval_lod", source, resample)
-            original = o.data
+            original, names = o.data, [g.name for g in o.vertex_groups]
             swapped.append((o, original, me))
             o.data = me
-            lod.copy_group_weights(original, o, kept)  # (an armature deforms it as the original)
+            lod.copy_group_weights(names, original, o, kept)  # (an armature deforms it as the original)
 
     def restore():
         for o, original, me in swapped:

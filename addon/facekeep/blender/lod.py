@@ -132,10 +132,10 @@ def _vertex_group_weights(mesh, count):
     return out
 
 
-def copy_group_weights(src_mesh, obj, kept):
-    """Every vertex group of obj (by name, in order) on obj's current mesh: the weights its
-    vertices had as `kept` (their indices) in src_mesh."""
-    names = [g.name for g in obj.vertex_groups]
+def copy_group_weights(names, src_mesh, obj, kept):
+    """The vertex groups `names` (the source object's, in order: since Blender 3.0 they belong
+    to the mesh, so take them before obj gets its new one) on obj's current mesh, with the
+    weights its vertices had as `kept` (their indices) in src_mesh."""
     if not names:
         return
     weights = _vertex_group_weights(src_mesh, len(names))[kept]
@@ -529,7 +529,7 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
                     lod.modifiers.remove(m)
             # vertex groups: same names, same order, the kept vertices' weights
             if o.vertex_groups:
-                copy_group_weights(o.data, lod, kept)
+                copy_group_weights([g.name for g in o.vertex_groups], o.data, lod, kept)
                 if o.vertex_groups.active_index >= 0:
                     lod.vertex_groups.active_index = o.vertex_groups.active_index
             moved = np.empty((len(kept), 3), np.float32)
