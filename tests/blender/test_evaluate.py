@@ -63,6 +63,9 @@ fkt.check(motion is not None and len(motion.simplifier.poses) == 8 and motion.pl
           "morse_human: measured in motion, 8 frames of its walk, both LODs at one count")
 fkt.check(motion.simplifier.face_error.mean < motion.plain.face_error.mean and motion.face_vs_plain < 1,
           f"morse_human: in motion the simplifier's face error is below plain's ({motion.face_vs_plain}x)")
+fkt.check(motion.body_vs_plain <= 1.2 and rig.ratios[0].simplifier_vs_plain.body_error <= 1.2,
+          f"morse_human: the body in motion ({motion.body_vs_plain}x) and at rest "
+          f"({rig.ratios[0].simplifier_vs_plain.body_error}x) within 1.2x plain's (a LOD that lost its skin would not be)")
 fkt.check("In motion at ratio 0.1" in open(os.path.join(out, "report.html")).read(), "report.html says it")
 for name in ("makehuman", "victim"):
     fkt.check(samples[name]["ratios"][0].get("in_motion") is None, f"{name}: not rigged, nothing in motion")
