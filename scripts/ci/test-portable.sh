@@ -4,7 +4,7 @@
 # in FACEKEEP_BARE_ROOT, default /var/cache/facekeep/bare-SUITE) gets the zip unpacked, then
 # `import facekeep._native` and a BlazeFace detection on the fixture image must give the one
 # MakeHuman face (the model files travel in the zip too).
-#   bash scripts/ci/test-portable.sh [ZIP] [SUITE]    (SUITE: bookworm for cp311, trixie for cp313)
+#   bash scripts/ci/test-portable.sh [ZIP] [SUITE]    (SUITE: bookworm for cp311, trixie for cp313, sid for cp314)
 # Needs root (debootstrap, chroot). Exit status non-zero when anything fails.
 set -uo pipefail
 cd "$(dirname "$0")/../.."
@@ -21,6 +21,8 @@ if [ ! -f "$ROOT/.facekeep-packages" ] || [ "$(cat "$ROOT/.facekeep-packages")" 
   rm -rf --one-file-system "$ROOT.new"
   debootstrap --variant=minbase "$SUITE" "$ROOT.new" "$MIRROR" >/dev/null || { echo "debootstrap failed" >&2; exit 1; }
   cp /etc/resolv.conf "$ROOT.new/etc/resolv.conf"
+  # a mirror snapshot of unstable may be older than its Release file's Valid-Until
+  echo 'Acquire::Check-Valid-Until "false";' > "$ROOT.new/etc/apt/apt.conf.d/99facekeep"
   chroot "$ROOT.new" /bin/sh -c "apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -q \
       --no-install-recommends $PACKAGES >/dev/null && apt-get clean" || { echo "apt-get failed" >&2; exit 1; }
   echo "$PACKAGES" > "$ROOT.new/.facekeep-packages"
