@@ -161,10 +161,8 @@ struct BlazeFaceDetector::Impl {
 BlazeFaceDetector::BlazeFaceDetector(const std::string& model_file, const BlazeFaceOptions& options)
     : impl_(std::make_unique<Impl>()), file_(model_file), options_(options) {
     using detail::fail;
-    if (!(options.score_threshold >= 0.0f && options.score_threshold <= 1.0f))
-        fail("score_threshold must be in 0..1, got ", options.score_threshold);
-    if (!(options.iou_threshold >= 0.0f && options.iou_threshold <= 1.0f))
-        fail("iou_threshold must be in 0..1, got ", options.iou_threshold);
+    detail::require_in("score_threshold", options.score_threshold, 0.0f, 1.0f, "0..1");
+    detail::require_in("iou_threshold", options.iou_threshold, 0.0f, 1.0f, "0..1");
     const std::string bytes = read_file(model_file);
     const std::string digest = detail::sha256_hex(bytes);
     const KnownModel* known = nullptr;

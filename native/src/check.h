@@ -33,6 +33,17 @@ inline void require_finite(const char* name, const float* values, std::size_t n,
              bad % row_width);
 }
 
+// An option within its range (NaN never is): lo <= value <= hi, or lo < value with open_low,
+// value < hi with open_high; else "NAME must be in RANGE, got VALUE" (RANGE as the caller
+// writes it for a person: "0..1e6", "(0, 1e6]", "[0, 1) (a share of ...)").
+template <typename T>
+void require_in(const char* name, T value, T lo, T hi, const char* range, bool open_low = false,
+                bool open_high = false) {
+    const bool above = open_low ? value > lo : value >= lo;
+    const bool below = open_high ? value < hi : value <= hi;
+    if (!(above && below)) fail(name, " must be in ", range, ", got ", value);
+}
+
 // Coordinates are at most this large in magnitude: squares and sums of them stay finite in
 // float (3.4e38), a ray between two such points is one Embree accepts (it aborts on ray
 // origins or directions above 1.8e18), and a character at 1e17 units is no character.

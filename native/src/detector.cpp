@@ -203,10 +203,8 @@ FaceDetector::FaceDetector(const std::vector<std::string>& cascade_files, const 
     using detail::fail;
     if (cascade_files.empty()) fail("cascade_files is empty: give at least one OpenCV cascade XML file");
     // the number of scales searched grows as 1 / log(scale_factor): 1.01 is ~330 scales at 512 px
-    if (!(options.scale_factor >= 1.01 && options.scale_factor <= 10.0))
-        fail("scale_factor must be in 1.01..10, got ", options.scale_factor);
-    if (options.min_neighbors < 0 || options.min_neighbors > 1000)
-        fail("min_neighbors must be in 0..1000, got ", options.min_neighbors);
+    detail::require_in("scale_factor", options.scale_factor, 1.01, 10.0, "1.01..10");
+    detail::require_in("min_neighbors", options.min_neighbors, 0, 1000, "0..1000");
     if (options.min_size < 0 || options.min_size > kMaxPixels)
         fail("min_size must be in 0..", kMaxPixels, ", got ", options.min_size);
     if (options.max_size < 0 || options.max_size > kMaxPixels)

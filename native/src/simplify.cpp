@@ -646,22 +646,15 @@ SimplifyResult simplify(const float* positions, std::size_t vertex_count, const 
             if (importance[i] < 0.0f || importance[i] > 1.0f)
                 fail("importance[", i, "] = ", importance[i], " is outside 0..1");
     }
-    if (!(options.importance_factor >= 0.0f) || !std::isfinite(options.importance_factor) ||
-        options.importance_factor > 1e6f)
-        fail("importance_factor must be in 0..1e6, got ", options.importance_factor);
+    using detail::require_in;
+    require_in("importance_factor", options.importance_factor, 0.0f, 1e6f, "0..1e6");
     if (!(options.target_error >= 0.0f)) fail("target_error must be >= 0, got ", options.target_error);
-    if (!(options.border_weight >= 0.0f) || !std::isfinite(options.border_weight) || options.border_weight > 1e6f)
-        fail("border_weight must be in 0..1e6, got ", options.border_weight);
-    if (!(options.weld_tolerance >= 0.0f) || !(options.weld_tolerance < 1.0f))
-        fail("weld_tolerance must be in [0, 1) (a share of the bounding box's diagonal), got ", options.weld_tolerance);
-    if (options.refit_iterations < 0 || options.refit_iterations > 100)
-        fail("refit_iterations must be in 0..100, got ", options.refit_iterations);
-    if (!(options.refit_reverse_weight >= 0.0f) || !std::isfinite(options.refit_reverse_weight) ||
-        options.refit_reverse_weight > 1e6f)
-        fail("refit_reverse_weight must be in 0..1e6, got ", options.refit_reverse_weight);
-    if (!(options.refit_regularization > 0.0f) || !std::isfinite(options.refit_regularization) ||
-        options.refit_regularization > 1e6f)
-        fail("refit_regularization must be in (0, 1e6], got ", options.refit_regularization);
+    require_in("border_weight", options.border_weight, 0.0f, 1e6f, "0..1e6");
+    require_in("weld_tolerance", options.weld_tolerance, 0.0f, 1.0f,
+               "[0, 1) (a share of the bounding box's diagonal)", false, true);
+    require_in("refit_iterations", options.refit_iterations, 0, 100, "0..100");
+    require_in("refit_reverse_weight", options.refit_reverse_weight, 0.0f, 1e6f, "0..1e6");
+    require_in("refit_regularization", options.refit_regularization, 0.0f, 1e6f, "(0, 1e6]", true);
     Simplifier s(positions, vertex_count, triangles, triangle_count, importance, options);
     return s.run();
 }
