@@ -312,3 +312,17 @@ def test_a_worker_s_peak_memory_is_measured(tmp_path):
             break
         __import__("time").sleep(0.05)
     assert done and done[0][0].returncode == 0 and w.peak >= 200 << 20 and not w.running
+
+
+def test_what_this_run_wrote_is_known_as_this_runs(tmp_path):
+    """The stopped run removes what it wrote of a half-done input: only files this run put in
+    place and nobody changed since count as its own."""
+    target = tmp_path / "char.blend"
+    out = files.OutputDir(tmp_path, "R1")
+    with out.atomic(str(target)) as tmp:
+        open(tmp, "wb").write(b"BLENDER by FaceKeep")
+    assert out.written_by_this_run(str(target))
+    assert not files.OutputDir(tmp_path, "R2").written_by_this_run(str(target))  # (another run's)
+    assert not out.written_by_this_run(str(tmp_path / "other.blend"))
+    _blender_save_over(target, b"BLENDER edited by the artist")
+    assert not out.written_by_this_run(str(target))

@@ -618,6 +618,14 @@ def _run(args, blender, cli, log, t0, out, inputs, summary_path, inline=None):
             for proc, batch in workers.stop():
                 _collect(out, proc, batch, results, None)
             out.remove_temps()
+            # a worker stopped between putting an input's first file in place and its report
+            # leaves that input half done: what this run wrote of it goes too (whole inputs or none)
+            for item in items:
+                if item.input not in results:
+                    for target in item.outputs:
+                        if out.written_by_this_run(target):
+                            with contextlib.suppress(OSError):
+                                os.remove(target)
     interrupted = flag["signal"] is not None
     entries = []
     for item in items:

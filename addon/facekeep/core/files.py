@@ -286,9 +286,12 @@ class OutputDir:
         only grows, so a second call reads just what was appended since the first."""
         fd = self._open_state("written", os.O_RDONLY, create=False) if os.path.lexists(self.state) else None
         if fd is None:
-            self._known, self._known_pos = {}, 0
+            self._known, self._known_pos, self._runs = {}, 0, {}
             return {}
         known, pos = getattr(self, "_known", {}), getattr(self, "_known_pos", 0)
+        runs = getattr(self, "_runs", {})
+        if pos == 0:
+            runs = {}
         with os.fdopen(fd, "rb") as f:
             if os.fstat(f.fileno()).st_size < pos:  # replaced by a shorter one: read it all again
                 known, pos = {}, 0
@@ -300,8 +303,17 @@ class OutputDir:
                 rec = WrittenFile.from_dict(json.loads(line))
                 if rec.name:
                     known[str(rec.name)] = list(rec.id) if isinstance(rec.id, list) else None
-        self._known, self._known_pos = known, pos + end
+                    runs[str(rec.name)] = rec.run
+        self._known, self._known_pos, self._runs = known, pos + end, runs
         return dict(known)
+
+    def written_by_this_run(self, path):
+        """Whether `path` is a file this run wrote and nobody changed since (the ledger's last
+        line for its name is this run's, with the file's identity)."""
+        known = self.written()
+        name = os.path.basename(path)
+        ident = identity(path)
+        return ident is not None and self._runs.get(name) == self.run_id and known.get(name) == ident
 
     def conflict(self, path, written=None):
         """Why `path` must not be written (an input, a folder, a link, a file FaceKeep did not
