@@ -59,8 +59,9 @@ def poses(armature, count=POSES):
 
 
 def _distances(points, lod_objects):
+    """(each point's distance to the LOD's surface as it is now, the LOD's triangle count)."""
     pos, _, tris = scene_io.world_arrays(lod_objects)
-    return scene_io.surface_distances(points, pos, tris)
+    return scene_io.surface_distances(points, pos, tris), len(tris)
 
 
 def _dominant_bones(objects):
@@ -87,13 +88,13 @@ def measure(originals, lods, face, height, rest_lods=None):
             for b in arm.pose.bones} if arm is not None else {}
     try:
         rest_points, _, _ = scene_io.world_arrays(originals)
-        rest = _distances(rest_points, lods)
+        rest, triangles = _distances(rest_points, lods)
         per_pose, labels = [], []
         for label, apply in (poses(arm) if arm is not None else []):
             apply()
             bpy.context.view_layer.update()
             points, _, _ = scene_io.world_arrays(originals)
-            per_pose.append(_distances(points, lods))
+            per_pose.append(_distances(points, lods)[0])
             labels.append(label)
     finally:
         scene.frame_set(frame)
@@ -122,5 +123,5 @@ def measure(originals, lods, face, height, rest_lods=None):
         here, before = float(moving[mine].mean()), float(rest[mine].mean())
         if here > rest_body and here > 2.0 * before:
             folds.append(name)
-    return MotionMeasure(poses=labels, triangles=int(len(scene_io.world_arrays(lods)[2])), face_error=face_err,
+    return MotionMeasure(poses=labels, triangles=int(triangles), face_error=face_err,
                          body_error=body_err, folds=folds)
