@@ -108,6 +108,15 @@ def test_dynamic_sampling_stops_after_enough_hit_directions(fk):
     assert r.metrics.confidence == 1.0
 
 
+def test_a_borderline_face_is_marked_for_review():
+    """A face found below LITTLE_AGREEMENT_FACTOR x min_confidence (where the false faces of the
+    held-out characters lay) carries a reason to review it; above, none."""
+    from facekeep.core import verdict
+    assert verdict.review_reason(0.3, 0.25).startswith("review: confidence 0.30 is below 0.50")
+    assert verdict.review_reason(0.5, 0.25) == "" and verdict.review_reason(0.9, 0.25) == ""
+    assert verdict.review_reason(0.1, 0.05) == ""  # (the bar follows the setting)
+
+
 def test_refinement_renders_close_ups_of_the_face(fk):
     for more, passes in (("ALWAYS", 2), ("WHEN_NEEDED", 1)):  # the first pass found the face
         det, renderer, _, _, is_face = run(Settings(passes=("shading", "realistic"), refine=True, refine_views=3,

@@ -84,6 +84,17 @@ def test_the_summary_counts_and_exit_status():
     assert dataclasses.replace(s, counts=Summary.count(entries[:2]), scheduler_lost="gone").exit_status == 1
 
 
+def test_a_face_to_review_is_said_in_the_entry_and_the_summary_line():
+    report = Report(status="ok", confidence=0.3, review="review: confidence 0.30 is below 0.50")
+    entry = Entry.of("a.blend", "a", report)
+    assert entry.review == report.review and entry.status == "ok"
+    entries = [entry, Entry.of("b.blend", "b", Report(status="ok", confidence=0.9)), Entry(status="no_face")]
+    s = Summary(counts=Summary.count(entries), results=entries, inputs=3)
+    assert s.exit_status == 0  # a face to review is still a face: the run did its work
+    assert batch.summary_line(s, "x").startswith("[facekeep] 2 ok (1 to review), 1 no face")
+    assert "to review" not in batch.summary_line(dataclasses.replace(s, results=entries[1:]), "x")
+
+
 def test_the_field_list_in_docs_is_generated_from_the_classes():
     assert DOC.read_text() == formats.describe(), \
         "docs/formats.md is stale: PYTHONPATH=addon python3 -m facekeep.core.formats > docs/formats.md"

@@ -212,6 +212,7 @@ def process(path, name, job, settings, out):
                           f"{_names(sorted(left_out))}; the report says why)"] if left_out else []))
     return Report(input=os.path.abspath(path), name=name, status=result.status, message=message,
                   objects=per_object, views=m.views, renders=m.renders, boxes=m.boxes, confidence=m.confidence,
+                  review=m.review if result.status == "ok" else "",
                   biased_max_score=m.biased_max_score, metrics=m.to_dict(), seconds=timings,
                   settings=settings.to_dict(), outputs=outputs, lods=lods, input_identity=source,
                   options=job.output_options(),
@@ -276,7 +277,8 @@ def run_items(job):
             print(f"[facekeep] error   {os.path.basename(path)}: its report could not be written: {exc}",
                   file=sys.stderr, flush=True)
             continue
-        extra = f" confidence {report.confidence:.2f}" if report.confidence is not None else ""
+        extra = (f" confidence {report.confidence:.2f}" if report.confidence is not None else "") + \
+            (" REVIEW" if report.review else "")
         print(f"[facekeep] {report.status:7s} {os.path.basename(path)} ({time.perf_counter() - t:.1f} s)"
               f"{extra}: {report.message} [of {job.total}]", file=sys.stderr, flush=True)
     return 0

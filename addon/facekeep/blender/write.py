@@ -58,7 +58,8 @@ def store_metrics(obj, result, settings, group_name, anchors=None):
     """The run's metrics on obj (core.formats.StoredResult); anchors: the landmarks tied to the
     mesh's own vertices (scene_io.landmark_anchors), which Make LODs reads in the rest pose."""
     obj[StoredResult.PROPERTY] = StoredResult(
-        status=result.status, confidence=float(result.metrics.confidence), boxes=int(result.metrics.boxes),
+        status=result.status, confidence=float(result.metrics.confidence),
+        review=result.metrics.review if result.status == "ok" else "", boxes=int(result.metrics.boxes),
         views=int(result.metrics.views), renders=int(result.metrics.renders),
         face_vertices=int(result.metrics.face_vertices), seconds=float(sum(result.timings.values())),
         group=group_name, metrics=result.metrics.to_dict(), timings=dict(result.timings),

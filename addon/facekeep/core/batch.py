@@ -648,7 +648,9 @@ def _run(args, blender, cli, log, t0, out, inputs, summary_path, inline=None):
 def summary_line(summary, path):
     """The run's last line on stderr."""
     c = summary.counts
-    return (f"[facekeep] {c['ok']} ok, {c['no_face']} no face, {c['error']} failed"
+    review = sum(1 for e in summary.results if e.status == "ok" and e.review)
+    return (f"[facekeep] {c['ok']} ok" + (f" ({review} to review)" if review else "") +
+            f", {c['no_face']} no face, {c['error']} failed"
             + (f", {c['interrupted']} not processed (stopped)" if summary.interrupted else "")
             + (f" ({summary.skipped} skipped by --resume)" if summary.skipped else "")
             + f" of {summary.inputs} in {summary.seconds} s; summary: {path}")

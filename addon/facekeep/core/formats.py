@@ -172,6 +172,7 @@ class Report(Record):
     renders: int = _doc(0, "rendered images")
     boxes: int = _doc(0, "detector boxes over all images")
     confidence: typing.Optional[float] = _doc(None, "agreement of views and boxes on the face, 0..1")
+    review: str = _doc("", "ok only: why the face should be checked by eye (a borderline confidence), else empty")
     biased_max_score: typing.Optional[float] = _doc(None, "thesis §3.6.3")
     metrics: dict = _doc({}, "everything the detection measured (core.pipeline.Metrics)")
     seconds: dict = _doc({}, "seconds per stage, Blender's start-up included when this process had one")
@@ -199,6 +200,7 @@ class Entry(Record):
     status: str = _doc("error", "as the report's")
     message: str = _doc("", "as the report's")
     confidence: typing.Optional[float] = _doc(None, "as the report's")
+    review: str = _doc("", "as the report's")
     report: typing.Optional[str] = _doc(None, "its report file, when there is one")
     outputs: typing.List[str] = _doc([], "the files written for it")
     worker: typing.Optional[str] = _doc(None, "cluster runs: the worker that ran it")
@@ -210,7 +212,7 @@ class Entry(Record):
     def of(cls, input, name, report, report_path=None):
         """The summary's entry for an input and its Report (report_path: where it is, if on disk)."""
         return cls(input=input, name=name, status=report.status, message=report.message,
-                   confidence=report.confidence, report=report_path, outputs=list(report.outputs),
+                   confidence=report.confidence, review=report.review, report=report_path, outputs=list(report.outputs),
                    worker=report.worker, waited_seconds=report.waited_seconds, task_seconds=report.task_seconds,
                    skipped=report.skipped)
 
@@ -299,6 +301,7 @@ class StoredResult(Record):
     nested parts are kept as JSON strings, `<field>_json`, which ID properties hold as they are)."""
     status: str = _doc("no_face", "ok or no_face")
     confidence: float = _doc(0.0, "as the report's")
+    review: str = _doc("", "as the report's")
     boxes: int = _doc(0, "as the report's")
     views: int = _doc(0, "as the report's")
     renders: int = _doc(0, "as the report's")

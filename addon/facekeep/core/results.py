@@ -123,6 +123,7 @@ class Metrics:
     landmarks: dict              # name -> {position [x, y, z], vertex, views}: BlazeFace's, on the face
     landmark_views: int          # directions whose landmarks landed on the face region
     face_direction: list         # unit vector the face looks along (from the eyes and mouth), or []
+    review: str = ""             # why a found face should be checked by eye ("" when it need not)
 
     def to_dict(self):
         return dataclasses.asdict(self)

@@ -32,6 +32,20 @@ def agrees_little(confidence, min_confidence):
     return confidence < LITTLE_AGREEMENT_FACTOR * min_confidence
 
 
+def review_reason(confidence, min_confidence):
+    """Why a face found at this confidence should be checked by eye, or "". A face that still
+    agrees little when the search has done all it does is borderline. On characters no
+    constant was chosen on, every false face lay below this bar (OpenArena's sarge turned 0.26,
+    its robot in centimetres 0.27, the skull robot 0.28, the gargoyle 0.48; a generated block
+    head with no face painted 0.29) and every human face of the UFO:AI and OpenArena families
+    above it (0.52-1.00); generated block faces found weakly lie below it too (one at 0.29)
+    (docs/measurements.md, "Stylised characters")."""
+    if not agrees_little(confidence, min_confidence):
+        return ""
+    return (f"review: confidence {confidence:.2f} is below {LITTLE_AGREEMENT_FACTOR * min_confidence:.2f}, "
+            "where false faces lie; check the weights in Weight Paint")
+
+
 def agreement(ev, region):
     """Confidence from agreement: which boxes and directions put score on the region, and,
     once the landmarks say where the face looks, which share of the sampling directions
@@ -190,7 +204,11 @@ def judge(ev, fk, mesh, positions, filtered, info, renders, source_names, outlie
     message = (f"face found: {metrics.face_vertices} vertices, confidence {confidence:.2f}, "
                f"{len(ev.boxes)} boxes in {metrics.views} views")
     reason = no_face(ev, region, confidence, agree_dirs, s.min_confidence)
-    if reason is not None:
+    if reason is None:
+        metrics.review = review_reason(confidence, s.min_confidence)
+        if metrics.review:
+            message = message.replace("face found", f"face found ({metrics.review})", 1)
+    else:
         status, message = "no_face", reason
         weights = np.zeros_like(weights)
         if ev.up_found:

@@ -32,9 +32,12 @@ class VIEW3D_PT_facekeep(_FaceKeepPanel, bpy.types.Panel):
         if info:
             box = layout.box()
             ok = info.status == "ok"
-            box.label(text="Face found" if ok else "No face found", icon='CHECKMARK' if ok else 'INFO')
+            if ok and info.review:
+                box.label(text="Face found: review it", icon='ERROR')
+            else:
+                box.label(text="Face found" if ok else "No face found", icon='CHECKMARK' if ok else 'INFO')
             col = box.column(align=True)
-            col.label(text=f"Confidence: {info.confidence:.2f}")
+            col.label(text=f"Confidence: {info.confidence:.2f}" + (" (borderline)" if ok and info.review else ""))
             col.label(text=f"Boxes: {info.boxes}  Views: {info.views}")
             col.label(text=f"Face vertices: {info.face_vertices}")
             col.label(text=f"Time: {info.seconds:.1f} s")
