@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 #include "check.h"
@@ -124,52 +125,118 @@ std::vector<float> projected_gains(const Mesh& mesh, const float view[16], const
     return gain;
 }
 
-// segments from the camera to each vertex with gain, tested in packets; the visible ones add
-// their gain to scores. Returns how many did.
-std::size_t accumulate_visible(const Mesh& mesh, const Occluders& occluders, const Camera& cam,
-                               const std::vector<float>& gain, float tol, float* scores) {
-    const float* p = mesh.positions().data();
+// The segment from the camera to point x: its origin (ortho: the point on the camera plane
+// straight behind x; perspective: the camera) and direction, whose end (t = 1) is x; t_far
+// stops it tol short of x.
+struct Segment {
+    float org[3], dir[3], t_far;
+};
+
+Segment segment_to(const Camera& cam, const double x[3], float tol) {
     const float* view = cam.view;
-    std::vector<std::uint32_t> candidates;
-    for (std::size_t v = 0; v < gain.size(); ++v)
-        if (gain[v] > 0.0f) candidates.push_back(static_cast<std::uint32_t>(v));
-    const long long m = static_cast<long long>(candidates.size());
+    double o[3];
+    if (cam.ortho) {
+        const double cx = view[0] * x[0] + view[1] * x[1] + view[2] * x[2] + view[3];
+        const double cy = view[4] * x[0] + view[5] * x[1] + view[6] * x[2] + view[7];
+        for (int a = 0; a < 3; ++a)
+            o[a] = cam.view_inv[4 * a] * cx + cam.view_inv[4 * a + 1] * cy + cam.view_inv[4 * a + 3];
+    } else {
+        for (int a = 0; a < 3; ++a) o[a] = cam.position[a];
+    }
+    const double d[3] = {x[0] - o[0], x[1] - o[1], x[2] - o[2]};
+    const double dist = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    Segment s{};
+    for (int a = 0; a < 3; ++a) {
+        s.org[a] = static_cast<float>(o[a]);
+        s.dir[a] = static_cast<float>(d[a]);
+    }
+    s.t_far = dist > 0.0 ? static_cast<float>((dist - tol) / dist) : 0.0f;
+    return s;
+}
+
+// Which segments are blocked (packets of kChunk, in parallel); blocked[i] = 1 when so.
+std::vector<std::uint8_t> blocked(const Occluders& occluders, const std::vector<Segment>& segments) {
+    const long long m = static_cast<long long>(segments.size());
     constexpr long long kChunk = 256;
-    std::size_t gained = 0;
-#pragma omp parallel for schedule(dynamic) reduction(+ : gained)
+    std::vector<std::uint8_t> out(segments.size(), 0);
+#pragma omp parallel for schedule(dynamic)
     for (long long begin = 0; begin < m; begin += kChunk) {
         const long long count = std::min(kChunk, m - begin);
         float org[3 * kChunk], dir[3 * kChunk], tn[kChunk], tf[kChunk];
-        std::uint8_t hit[kChunk];
         for (long long k = 0; k < count; ++k) {
-            const std::uint32_t v = candidates[begin + k];
-            const double x = p[3 * v], y = p[3 * v + 1], z = p[3 * v + 2];
-            double o[3];
-            if (cam.ortho) {
-                // the point on the camera plane (camera z = 0) straight behind the vertex
-                double cx = view[0] * x + view[1] * y + view[2] * z + view[3];
-                double cy = view[4] * x + view[5] * y + view[6] * z + view[7];
-                for (int a = 0; a < 3; ++a)
-                    o[a] = cam.view_inv[4 * a] * cx + cam.view_inv[4 * a + 1] * cy + cam.view_inv[4 * a + 3];
-            } else {
-                for (int a = 0; a < 3; ++a) o[a] = cam.position[a];
-            }
-            const double d[3] = {x - o[0], y - o[1], z - o[2]};
-            const double dist = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+            const Segment& s = segments[begin + k];
             for (int a = 0; a < 3; ++a) {
-                org[3 * k + a] = static_cast<float>(o[a]);
-                dir[3 * k + a] = static_cast<float>(d[a]);
+                org[3 * k + a] = s.org[a];
+                dir[3 * k + a] = s.dir[a];
             }
             tn[k] = 0.0f;
-            tf[k] = dist > 0.0 ? static_cast<float>((dist - tol) / dist) : 0.0f;
+            tf[k] = s.t_far;
         }
-        occluders.occluded_batch(static_cast<std::size_t>(count), org, dir, tn, tf, hit);
-        for (long long k = 0; k < count; ++k) {
-            if (hit[k]) continue;
-            const std::uint32_t v = candidates[begin + k];
-            scores[v] += gain[v];
-            ++gained;
+        occluders.occluded_batch(static_cast<std::size_t>(count), org, dir, tn, tf, out.data() + begin);
+    }
+    return out;
+}
+
+// A vertex is seen when a point just inside one of its triangles is: this far (a share of the
+// way to the triangle's centroid) from the vertex. The vertex itself is a poor target on a
+// low-poly box: its segment runs exactly along the sides that meet there, or through an edge
+// or corner of the box's front, and Embree calls such a touch a hit or a miss by rounding (a
+// box head's back corners, behind its front corners in a view along an axis, came out seen
+// at one scale and hidden at another). A point inside a side is either in plain view or
+// behind a surface, never on an edge.
+constexpr double kInside = 0.01;
+// Triangles seen edge-on (|cos| between their normal and the segment below this) are not
+// aimed at: those are the sides a segment grazes.
+constexpr double kEdgeOn = 1e-3;
+
+// segments from the camera to points just inside the triangles of each vertex with gain (the
+// vertex itself when none of them is seen other than edge-on); a vertex whose segment of any
+// of them is free is visible and adds its gain to scores. Returns how many did.
+std::size_t accumulate_visible(const Mesh& mesh, const Occluders& occluders, const Camera& cam,
+                               const std::vector<float>& gain, float tol, float* scores) {
+    const float* p = mesh.positions().data();
+    const std::vector<std::uint32_t>& tri = mesh.triangles();
+    std::vector<Segment> segments;
+    std::vector<std::uint32_t> owner;
+    std::vector<std::uint8_t> aimed(mesh.vertex_count(), 0);
+    for (std::size_t t = 0; t < mesh.triangle_count(); ++t) {
+        const std::uint32_t* c = &tri[3 * t];
+        if (!(gain[c[0]] > 0.0f) && !(gain[c[1]] > 0.0f) && !(gain[c[2]] > 0.0f)) continue;
+        const glm::dvec3 corners[3] = {{p[3 * c[0]], p[3 * c[0] + 1], p[3 * c[0] + 2]},
+                                       {p[3 * c[1]], p[3 * c[1] + 1], p[3 * c[1] + 2]},
+                                       {p[3 * c[2]], p[3 * c[2] + 1], p[3 * c[2] + 2]}};
+        const glm::dvec3 n = glm::cross(corners[1] - corners[0], corners[2] - corners[0]);
+        const double nl = glm::length(n);
+        if (!(nl > 0.0)) continue;
+        const glm::dvec3 centroid = (corners[0] + corners[1] + corners[2]) / 3.0;
+        for (int k = 0; k < 3; ++k) {
+            if (!(gain[c[k]] > 0.0f)) continue;
+            const glm::dvec3 q = corners[k] + kInside * (centroid - corners[k]);
+            const double x[3] = {q.x, q.y, q.z};
+            const Segment s = segment_to(cam, x, tol);
+            const glm::dvec3 d(s.dir[0], s.dir[1], s.dir[2]);
+            const double dl = glm::length(d);
+            if (!(dl > 0.0) || std::fabs(glm::dot(n, d)) <= kEdgeOn * nl * dl) continue;
+            segments.push_back(s);
+            owner.push_back(c[k]);
+            aimed[c[k]] = 1;
         }
+    }
+    for (std::size_t v = 0; v < gain.size(); ++v) {
+        if (!(gain[v] > 0.0f) || aimed[v]) continue;
+        const double x[3] = {p[3 * v], p[3 * v + 1], p[3 * v + 2]};
+        segments.push_back(segment_to(cam, x, tol));
+        owner.push_back(static_cast<std::uint32_t>(v));
+    }
+    const std::vector<std::uint8_t> hit = blocked(occluders, segments);
+    std::vector<std::uint8_t> visible(mesh.vertex_count(), 0);
+    for (std::size_t k = 0; k < segments.size(); ++k)
+        if (!hit[k]) visible[owner[k]] = 1;
+    std::size_t gained = 0;
+    for (std::size_t v = 0; v < gain.size(); ++v) {
+        if (!(gain[v] > 0.0f) || !visible[v]) continue;
+        scores[v] += gain[v];
+        ++gained;
     }
     return gained;
 }

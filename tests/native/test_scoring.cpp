@@ -62,6 +62,46 @@ TEST(ScoreView, OnlyVisibleVerticesGain) {
     EXPECT_EQ(s.scores[s.at(0.5f, 0.5f)], 0.0f);
 }
 
+// A block character seen from the front, along an axis (its front toward +z here): every box's
+// back corners lie exactly behind its front corners, and the segment to a corner touches the
+// boxes only along sides and edges, which ray tracing calls a hit or a miss by rounding (such
+// corners came out seen at one size and hidden at another). At any size, exactly the front
+// corners gain.
+TEST(ScoreView, ABlockCharacterSeenAlongAnAxisGainsAtItsFrontCornersAtAnySize) {
+    // legs, body, arms, head: (x0, z0, y0) - (x1, z1, y1) in block units, y up, front z = z1
+    const float boxes[6][6] = {{-4, -2, 0, 0, 2, 12}, {0, -2, 0, 4, 2, 12}, {-4, -2, 12, 4, 2, 24},
+                               {-8, -2, 12, -4, 2, 24}, {4, -2, 12, 8, 2, 24}, {-4, -4, 24, 4, 4, 32}};
+    const std::uint32_t sides[36] = {0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4,
+                                     2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6, 1, 3, 5, 3, 7, 5};
+    for (float size : {0.01f, 0.058f, 1.0f, 5.8f, 100.0f}) {
+        std::vector<float> pos;
+        std::vector<std::uint32_t> tri;
+        std::vector<bool> front;
+        for (const auto& b : boxes) {
+            const std::uint32_t first = static_cast<std::uint32_t>(pos.size() / 3);
+            for (int i = 0; i < 8; ++i) {
+                const float x = (i & 1) ? b[3] : b[0], z = (i & 2) ? b[4] : b[1], y = (i & 4) ? b[5] : b[2];
+                // centred on the body, so that the camera looks down the z axis at it
+                pos.insert(pos.end(), {size * x, size * (y - 16), size * z});
+                front.push_back((i & 2) != 0);
+            }
+            for (std::uint32_t k : sides) tri.push_back(first + k);
+        }
+        const std::size_t n = pos.size() / 3;
+        Mesh mesh(pos.data(), n, tri.data(), tri.size() / 3);
+        Occluders occ(pos.data(), n, tri.data(), tri.size() / 3);
+        const test::Mat4 view = test::look_down_z(40 * size);
+        const test::Mat4 proj = test::ortho(20 * size, 1 * size, 80 * size);
+        const float rect[4] = {-100, -100, 300, 300};  // a circle over the whole character
+        std::vector<float> scores(n, 0.0f);
+        score_view(mesh, occ, view.data(), proj.data(), 100, 100, rect, 1, 4, scores.data());
+        for (std::size_t v = 0; v < n; ++v) {
+            if (front[v]) EXPECT_GT(scores[v], 0.0f) << "front corner " << v << " at size " << size;
+            else EXPECT_EQ(scores[v], 0.0f) << "back corner " << v << " at size " << size;
+        }
+    }
+}
+
 // Perspective camera at z = 5, 90 degree field of view: x_ndc = x / 5.
 TEST(ScoreView, PerspectiveProjection) {
     Scene s;
