@@ -100,11 +100,16 @@ def test_dynamic_sampling_stops_after_enough_hit_directions(fk):
     det, renderer, progress, is_head, is_face = run(Settings(passes=("shading",), refine=False, max_level=3))
     r = det.result
     assert r.status == "ok"
-    # level 0 (4 views) has one frontal hit; level 1 adds the frontal ones; level 2 is never reached
-    assert r.metrics.sampling_views == 16
+    # level 0 (4 views) has one frontal hit; the head views (8 around the up axis, before level
+    # 1) add the frontal ones; level 1 is never reached
+    assert r.metrics.sampling_views == 4 + 8
     assert r.metrics.hit_views >= 3
     assert progress[-1].done == progress[-1].total
-    assert r.weights[is_face].mean() > 0.5 and r.weights[~is_head].max() == 0
+    # the face weighted, nothing off the head, and the back of the head below the region: its
+    # vertices lie exactly behind the face's in the views along an axis, and were seen through
+    # the face's vertices before visibility aimed inside their triangles (0.88 then)
+    assert r.weights[is_face].mean() > 0.45 and r.weights[~is_head].max() == 0
+    assert r.weights[is_head & ~is_face].max() < 0.5
     assert r.metrics.confidence == 1.0
 
 
@@ -121,8 +126,9 @@ def test_refinement_renders_close_ups_of_the_face(fk):
     for more, passes in (("ALWAYS", 2), ("WHEN_NEEDED", 1)):  # the first pass found the face
         det, renderer, _, _, is_face = run(Settings(passes=("shading", "realistic"), refine=True, refine_views=3,
                                                     more_passes=more))
-        close_ups = [c for c in renderer.calls if c[2]]
-        assert len(close_ups) == 3 * passes, more  # three directions
+        close_ups = renderer.calls[-3 * passes:]
+        assert all(c[2] for c in close_ups), more  # (framed on the face)
+        assert [v.kind for v in det.views].count("refine") == 3, more  # three directions
         assert len({c[1] for c in renderer.calls}) == passes, more
         assert det.result.metrics.refine_views == 3
 
@@ -148,6 +154,49 @@ def test_head_views_only_where_the_face_found_lies_at_the_top(fk):
     (body, body_framed), (head, head_framed) = out["body"], out["head"]
     assert body.result.status == "ok" and len(body_framed) == 8
     assert head_framed == [] and head.renders == 4  # (one direction alone: no face either way)
+
+
+def test_a_face_seen_only_softened_is_found_in_the_head_views(fk, monkeypatch):
+    """A face BlazeFace scores as one only in a softened image (a face painted in a few texels):
+    a head view without a box takes a second look at its softened image, through the
+    detector's `softened` part; full-body views do not, nor does a detector without one."""
+    import facekeep.core.pipeline as pipeline_module
+
+    def tag(image):  # the softened copy: the render's number kept, marked in blue
+        out = image.copy()
+        out[..., 2] = 1
+        return out
+    monkeypatch.setattr(pipeline_module, "soften", tag)
+
+    class SoftOracle(OracleDetector):
+        def __init__(self, positions, is_face):
+            super().__init__(positions, is_face)
+            self.looks = []
+
+        def detect(self, image):
+            softened = bool(image[0, 0, 2] == 1)
+            self.looks.append((self.renderer.index_of(image), softened))
+            return super().detect(image) if softened else found([])
+
+    out = {}
+    for with_second in (True, False):
+        pos, tris, is_head, is_face = character()
+        oracle = SoftOracle(pos, is_face)
+        if with_second:
+            oracle.softened = oracle
+        det = Detection(Settings(passes=("shading",), refine=False, up_axis="Z", max_level=1), pos, tris,
+                        detector=oracle)
+        renderer = FakeRenderer(det.frame_points)
+        oracle.renderer = renderer
+        list(det.run(renderer))
+        out[with_second] = (det, renderer, oracle)
+    det, renderer, oracle = out[True]
+    framed = {i for i, c in enumerate(renderer.calls) if c[2]}
+    second = [i for i, soft in oracle.looks if soft]
+    assert framed and set(second) == framed  # every head view looked at twice, nothing else
+    assert det.result.status == "ok" and det.result.metrics.hit_views >= 3
+    det, renderer, oracle = out[False]
+    assert det.result.status == "no_face" and not any(soft for _, soft in oracle.looks)
 
 
 class PassOracle(OracleDetector):
@@ -179,11 +228,14 @@ def test_the_second_pass_is_rendered_only_when_the_first_finds_too_little(fk):
     assert det.result.status == "ok" and {c[1] for c in renderer.calls} == {"realistic"}
     det, renderer, progress = out["shading"]
     assert det.result.status == "ok", det.result.message
-    # every view of the first pass (sampling levels, then the head views) was rendered again in
-    # the second, and the close-ups in both
+    # the first pass saw no box at all around the model (level 0) and its head (the head views):
+    # the head views were rendered in the second pass first, then every later view in both,
+    # the close-ups too; level 0's four full views stay in the first pass only
     first = [(c[0], c[2]) for c in renderer.calls if c[1] == "realistic"]
     second = [(c[0], c[2]) for c in renderer.calls if c[1] == "shading"]
-    assert sorted(first) == sorted(second) and det.result.metrics.refine_views == 3
+    level0 = first[:4]
+    assert not any(framed for _, framed in level0) and second[0][1]  # (a head view)
+    assert sorted(first[4:]) == sorted(second) and det.result.metrics.refine_views == 3
     assert det.result.metrics.passes_agreeing == ["shading"]
     assert progress[-1].done == progress[-1].total == det.renders
     assert det.result.weights[is_face].mean() > 0.5
@@ -201,13 +253,16 @@ def test_no_boxes_is_no_face(fk):
     class Blind:
         def detect(self, image):
             return found([])
-    det = Detection(Settings(passes=("shading",), refine=False, max_level=1), pos, tris, detector=Blind())
-    renderer = FakeRenderer(pos)
-    list(det.run(renderer))
-    assert det.result.status == "no_face" and not det.result.weights.any()
-    # all levels up to max_level (16 views), then 8 views framing the top of the model
-    assert det.result.metrics.sampling_views == 24
-    assert sum(1 for c in renderer.calls if c[2]) == 8
+    for passes in (("shading",), ("realistic", "shading")):
+        det = Detection(Settings(passes=passes, refine=False, max_level=2, up_axis="Z"), pos, tris, detector=Blind())
+        renderer = FakeRenderer(pos)
+        list(det.run(renderer))
+        assert det.result.status == "no_face" and not det.result.weights.any()
+        # level 0 (4 views), then 8 views framing the top of the model, in every pass: nothing
+        # anywhere, so no finer level (they show the head smaller still)
+        assert det.result.metrics.sampling_views == 12
+        assert sum(1 for c in renderer.calls if c[2]) == 8 * len(passes)
+        assert det.renders == 4 + 8 * len(passes)
 
 
 def test_bad_meshes_and_settings_are_facekeep_errors(fk):
@@ -719,3 +774,31 @@ def test_settings_from_name_value_pairs():
                        ("saturation=0", r"saturation must be in \(0.0, 1.0\]")):
         with pytest.raises(FaceKeepError, match=match):
             from_pairs([bad])
+
+
+def test_face_detail_only_where_a_face_is_painted():
+    """core.images.face_detail: an 8 x 8-texel face (eyes and mouth painted on skin, drawn
+    large) has detail between its eyes and mouth, softened too; the same head with skin where
+    the eyes and mouth would be, or hair all over, has none; nor has a face whose landmarks
+    are missing or on top of each other."""
+    from facekeep.core.images import DETAIL_FLOOR, face_detail, has_face_detail, soften
+    skin, hair, eye = (200, 150, 120), (60, 40, 20), (250, 250, 250)
+    texel = 24
+    face = np.zeros((8 * texel, 8 * texel, 3), np.uint8)
+    face[:] = skin
+    face[:texel] = hair
+    blank = face.copy()
+    for x0 in (1, 5):
+        face[4 * texel:5 * texel, x0 * texel:(x0 + 2) * texel] = eye
+    face[6 * texel:7 * texel, 3 * texel:5 * texel] = (120, 30, 30)
+    image = np.full((256, 256, 3), 13, np.uint8)
+    image[32:32 + 8 * texel, 32:32 + 8 * texel] = face
+    marks = np.array([[32 + 2 * texel, 32 + 4.5 * texel], [32 + 6 * texel, 32 + 4.5 * texel],
+                      [32 + 4 * texel, 32 + 5.5 * texel], [32 + 4 * texel, 32 + 6.5 * texel],
+                      [32, 32 + 4.5 * texel], [32 + 8 * texel, 32 + 4.5 * texel]])
+    assert has_face_detail(image, marks) and has_face_detail(soften(image), marks)
+    image[32:32 + 8 * texel, 32:32 + 8 * texel] = blank
+    assert face_detail(image, marks) < DETAIL_FLOOR / 2
+    image[32:32 + 8 * texel, 32:32 + 8 * texel] = hair
+    assert not has_face_detail(image, marks)
+    assert face_detail(image, np.full((6, 2), np.nan)) == 0.0 and face_detail(image, np.zeros((6, 2))) == 0.0

@@ -192,6 +192,13 @@ class Sources:
         return sub
 
     @property
+    def softened(self):
+        """The detector for a head view's second look at its softened image (core.images.soften):
+        BlazeFace, whose training on photographs is why a face in a few texels needs it; None
+        without it."""
+        return self.landmark_detector
+
+    @property
     def landmark_detector(self):
         """The parts that give landmarks (BlazeFace), as one detector, or None: the up-axis probe
         needs only them."""

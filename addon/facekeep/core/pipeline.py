@@ -23,6 +23,7 @@ decided elsewhere: which views (core/views.py), which way is up when the file do
 region is a face, its weights and metrics (core/verdict.py), the types (core/results.py).
 """
 import time
+import types
 
 import numpy as np
 
@@ -30,6 +31,7 @@ from .detectors import Sources, detect_images
 from .errors import FaceKeepError
 from .evidence import Evidence
 from .geometry import pixel_rays, robust_box, vertex_normals
+from .images import has_face_detail, soften
 from .results import CORE_LANDMARKS, Box, Progress, Result, View
 from . import up_axis, verdict
 from .verdict import agrees_little
@@ -56,6 +58,17 @@ def _of_evidence(name):
     """An attribute of the current search's Evidence, read and written as the Detection's own."""
     return property(lambda self: getattr(self.evidence, name), lambda self, value: setattr(self.evidence, name, value),
                     doc=f"the current search's {name} (core.evidence.Evidence)")
+
+
+def _with_detail(found, image):
+    """The boxes of a head view with a face's detail between their eyes and mouth in the
+    sharp image (core.images.face_detail)."""
+    marks = getattr(found, "landmarks", None)
+    if marks is None or not len(found.boxes):
+        return found
+    # (boxes without landmarks, the cascades', are BlazeFace's NaN rows: kept as they are)
+    keep = np.array([has_face_detail(image, m) or not np.isfinite(m).all() for m in marks], bool)
+    return types.SimpleNamespace(boxes=found.boxes[keep], cascade=found.cascade[keep], landmarks=marks[keep])
 
 
 class Detection:
@@ -121,6 +134,7 @@ class Detection:
         self.triangles = triangles
         self._normals = None
         self._surface = None
+        self._points = None
         self.scores = np.zeros(len(positions), np.float32)
         self.source_names = getattr(self.detector, "names", None) or ["detector"]
         self.warnings += getattr(self.detector, "warnings", [])
@@ -169,6 +183,18 @@ class Detection:
         missing = [i for i, found in enumerate(founds) if found is None]
         for i, found in zip(missing, detect_images(detector, [rendered[i].image for i in missing])):
             founds[i] = found
+        # head views, with BlazeFace (detector.softened): framed on a head, it reads a blank head
+        # (skin under a fringe) as a face, so a box counts only with a face's detail between its
+        # eyes and mouth (core.images.face_detail); and a view that shows no face gets a second
+        # look, softened (core.images.soften): a face painted in a few texels reads as a face to
+        # it only so
+        second = getattr(self.detector, "softened", None)
+        heads = [i for i in missing if jobs[i][0].frame is not None] if kind == "sampling" and second else []
+        for i in heads:
+            founds[i] = _with_detail(founds[i], rendered[i].image)
+        blank = [i for i in heads if not len(founds[i].boxes)]
+        for i, found in zip(blank, detect_images(second, [soften(rendered[i].image) for i in blank])):
+            founds[i] = _with_detail(found, rendered[i].image)
         self.timings["detect"] += time.perf_counter() - t
         t = time.perf_counter()
         for (record, pass_name), rv, found in zip(jobs, rendered, founds):
@@ -185,7 +211,7 @@ class Detection:
             # each box on its own, so that confidence can ask where every box landed
             self.fk.score_view(self.mesh, self.occluders, rv.view, rv.projection, w, h, box[None, :4], gain)
             has_marks = marks is not None and bool(np.isfinite(marks[i]).all())
-            if not gain.any():  # the box saw no vertex: a face inside large triangles
+            if np.count_nonzero(gain) < 3:  # the box saw no triangle's worth: a face inside large ones
                 self._surface_gains(rv, w, h, box, marks[i] if has_marks else None, gain)
             hit = np.flatnonzero(gain)
             self.boxes.append(Box(view=record.index, pass_name=pass_name, kind=record.kind, cascade=int(cascade),
@@ -210,10 +236,11 @@ class Detection:
         return self._surface
 
     def _surface_gains(self, rv, w, h, box, marks, gain):
-        """For a box whose circle holds no vertex: the triangles under its centre and its eyes,
-        nose and mouth score instead. On a low-poly head (a face painted on a cube) the face
-        lies inside triangles whose vertices are all outside the box's circle; each such
-        triangle's vertices gain what the circle gives at that pixel. (Done for every box, it
+        """For a box whose circle holds fewer than three vertices (not a triangle's worth): the
+        triangles under its centre and its eyes, nose and mouth score too. On a low-poly head (a
+        face painted on a cube) the face lies inside triangles whose vertices are all, or all but
+        one, outside the box's circle; each such triangle's vertices gain what the circle gives
+        at that pixel. (Done for every box, it
         cost Sydney's precision 0.54 -> 0.44 and the UFO:AI female head's recall 0.84 -> 0.82.)"""
         x, y, bw, bh = (float(v) for v in box[:4])
         centre, r = np.array([x + bw / 2, y + bh / 2]), max(min(bw, bh) / 2, 1e-6)
@@ -313,13 +340,40 @@ class Detection:
             progress[0] += len(passes) * len(records)
             yield Progress(progress[0], progress[1], f"{label} {len(self.views)}: {len(self.boxes)} boxes")
 
-    def _more_passes(self, renderer, progress):
-        """The first pass agreed too little: every later pass, over the views rendered so far,
-        and in every view from now on."""
+    @property
+    def surface_points(self):
+        """Points spread over the character's surface by area (core.views.surface_points), to
+        frame on: a low-poly head's eight vertices say little of where its face is."""
+        if self._points is None:
+            self._points = view_plan.surface_points(self.positions, self.triangles)
+        return self._points
+
+    def _below_top(self, region):
+        """Whether the face found so far lies below the top of the model (a model that is a
+        head: its top is the crown, and head views of it would cut the face off and count as
+        directions that did not see it)."""
+        up = np.asarray(self.settings.up, np.float64)
+        _, top_level = view_plan.head_level(self.frame_points, up, self.settings.head_fraction)
+        return bool(region.any()) and float(np.median(self.positions[region] @ up)) < top_level
+
+    def _head_views(self, renderer, progress, refine_renders=None):
+        """The head views: the top head_fraction of the model (its surface, not only its
+        vertices) framed from a ring of directions around the up axis. refine_renders: the
+        renders still to come after them (None: the planned levels are, too)."""
+        s = self.settings
+        h, top_level = view_plan.head_level(self.surface_points, np.asarray(s.up, np.float64), s.head_fraction)
+        dirs = view_plan.head_directions(self.fk, s.up)
+        more = len(dirs) * len(self.active_passes)
+        progress[1] = progress[1] + more if refine_renders is None else progress[0] + more + refine_renders
+        yield from self._views(renderer, dirs, "sampling", self.surface_points[h >= top_level], "head view", progress)
+
+    def _more_passes(self, renderer, progress, records=None):
+        """The first pass agreed too little: every later pass, over the views rendered so far
+        (or these records of them), and in every view from now on."""
         extra = tuple(p for p in self.settings.passes if p not in self.active_passes)
         self.active_passes = tuple(self.settings.passes)
-        progress[1] += len(self.views) * len(extra)
-        records = list(self.views)
+        records = list(self.views if records is None else records) if extra else []
+        progress[1] += len(records) * len(extra)
         while records:
             # views of one kind at a time (the close-ups search with their own detector)
             chunk = [records.pop(0)]
@@ -379,29 +433,44 @@ class Detection:
         levels = self.levels()
         per_view = len(self.active_passes)
         refine_renders = (s.refine_views if s.refine else 0) * per_view
+        head_viewed = False
         for number, directions in enumerate(levels):
             if number >= done:
                 yield from self._views(renderer, directions, "sampling", None, f"view (level {number})", progress)
             if s.sampling == "DYNAMIC" and self.evidence.hit_views() >= s.hit_threshold:
                 break
+            if number == 0 and s.head_closeups and s.sampling == "DYNAMIC" and \
+                    not self._below_top(self._timed_region()[0] > 0):
+                # level 0 saw too little: before the geosphere's finer levels, the head, framed
+                # from around it (a face painted on a block head is 8 texels; a small one is
+                # 20-50 px of a full-body frame)
+                yield from self._head_views(renderer, progress)
+                head_viewed = True
+                if self.evidence.hit_views() >= s.hit_threshold:
+                    break
+                if not self.boxes:
+                    # no box at all, around the model and around its head up close: the other
+                    # passes of the head views (a face the texture hides), and without a box in
+                    # those either, no face; the finer levels show the head smaller still.
+                    # (A lying character's face looks along the up axis: the AUTO probe's
+                    # views look there.)
+                    heads = [v for v in self.views if v.frame is not None]
+                    extra = len(s.passes) - len(self.active_passes)
+                    yield from self._more_passes(renderer, progress, heads)
+                    if not self.boxes:
+                        break
+                    # (the finer levels come in every pass now)
+                    progress[1] += sum(len(d) for d in levels[number + 1:]) * extra
         if self.shared:
             self.shared.probe = []  # (level 0 has taken what it could)
         # the face region from the sampling views; close-ups (if any) then re-estimate the total
         filtered, info = self._timed_region()
-        up = np.asarray(s.up, np.float64)
-        h, top_level = view_plan.head_level(self.frame_points, up, s.head_fraction)
         region = filtered > 0
-        # the face found so far lies below the top of the model (a model that is a head: its
-        # top is the crown, and views of it would cut the face off and count as directions
-        # that did not see it)
-        below_top = bool(region.any()) and float(np.median(self.positions[region] @ up)) < top_level
-        if s.head_closeups and not below_top and agrees_little(self._confidence(region), s.min_confidence):
+        if s.head_closeups and not head_viewed and not self._below_top(region) and \
+                agrees_little(self._confidence(region), s.min_confidence):
             # little agreement: the face may be too small in full-body frames (Sydney: 20-50 px
             # at 512²); frame the top of the model, where a head is, from around it
-            top = self.frame_points[h >= top_level]
-            dirs = view_plan.head_directions(self.fk, s.up)
-            progress[1] = progress[0] + len(dirs) * per_view + refine_renders
-            yield from self._views(renderer, dirs, "sampling", top, "head view", progress)
+            yield from self._head_views(renderer, progress, refine_renders)
             filtered, info = self._timed_region()
         if len(self.active_passes) < len(s.passes) and \
                 agrees_little(self._confidence(filtered > 0), s.min_confidence):
@@ -410,6 +479,7 @@ class Detection:
             per_view = len(self.active_passes)
             filtered, info = self._timed_region()
         if s.refine and filtered.any():
+            per_view = len(self.active_passes)
             region = filtered > 0
             dirs = self._refine_directions(region)
             progress[1] = progress[0] + len(dirs) * per_view

@@ -39,6 +39,27 @@ def head_level(points, up, head_fraction):
     return h, h.min() + (1.0 - head_fraction) * (h.max() - h.min())
 
 
+# Head views frame points spread over the surface by area (surface_points): a low-poly head's
+# eight vertices put a frame's centre on its crown
+SURFACE_POINTS = 20000
+
+
+def surface_points(positions, triangles, count=SURFACE_POINTS, seed=0):
+    """`count` points spread over the triangles by area (the same points for the same mesh)."""
+    p = np.asarray(positions, np.float64)
+    t = np.asarray(triangles, np.int64)
+    a, b, c = p[t[:, 0]], p[t[:, 1]], p[t[:, 2]]
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    if not np.isfinite(area).all() or area.sum() <= 0:
+        return p
+    rng = np.random.default_rng(seed)
+    k = rng.choice(len(t), count, p=area / area.sum())
+    u, v = rng.random(count), rng.random(count)
+    flip = u + v > 1
+    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+    return a[k] + u[:, None] * (b[k] - a[k]) + v[:, None] * (c[k] - a[k])
+
+
 def head_directions(fk, up):
     """The head views' directions: a ring around the up axis."""
     return fk.latlong_directions(HEAD_VIEWS, 1, up=up)
