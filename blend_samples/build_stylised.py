@@ -44,7 +44,7 @@ from mathutils import Matrix
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, os.path.join(ROOT, "addon"))
 
-from facekeep.blender import evaluate, scene_io, write  # noqa: E402
+from facekeep.blender import compat, evaluate, scene_io, write  # noqa: E402
 from facekeep.blender.job import DetectJob  # noqa: E402
 from facekeep.blender.render import BlenderRenderer  # noqa: E402
 from facekeep.core.images import heat_colors  # noqa: E402
@@ -227,7 +227,7 @@ def build(spec, out_dir):
     img.pixels.foreach_set(rgba.astype(np.float32).ravel())
     img.pack()
     mat = bpy.data.materials.new("Skin")
-    mat.use_nodes = True
+    compat.use_nodes(mat)
     tex = mat.node_tree.nodes.new("ShaderNodeTexImage")
     tex.image = img
     tex.interpolation = 'Closest' if spec.closest else 'Linear'

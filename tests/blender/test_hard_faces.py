@@ -22,6 +22,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import fkt  # noqa: E402
 
+from facekeep.blender import compat  # noqa: E402
 from facekeep.blender.job import DetectJob  # noqa: E402
 from facekeep.core.settings import Settings  # noqa: E402
 
@@ -55,7 +56,7 @@ def painted_figure():
     obj = bpy.data.objects.new("Figure", me)
     bpy.context.scene.collection.objects.link(obj)
     mat = bpy.data.materials.new("Painted")
-    mat.use_nodes = True
+    compat.use_nodes(mat)
     tex = mat.node_tree.nodes.new("ShaderNodeTexImage")
     tex.image = bpy.data.images.load(FIXTURE)
     bsdf = mat.node_tree.nodes["Principled BSDF"]

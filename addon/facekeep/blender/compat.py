@@ -15,6 +15,25 @@ def fix_numpy_bool():
         np.bool = bool
 
 
+# Materials and worlds always render with their nodes from Blender 5.0, where `use_nodes` is
+# deprecated (to be removed in 6.0; reading or setting it warns)
+NODES_ALWAYS = (5, 0, 0)
+
+
+def use_nodes(idblock):
+    """Give a material or world its node tree (`use_nodes = True` before 5.0; from 5.0 it has
+    one, and setting the flag only warns)."""
+    if bpy.app.version < NODES_ALWAYS or idblock.node_tree is None:
+        idblock.use_nodes = True
+
+
+def uses_nodes(idblock):
+    """Whether a material or world renders with its node tree."""
+    if bpy.app.version < NODES_ALWAYS:
+        return bool(idblock.use_nodes)
+    return idblock.node_tree is not None
+
+
 def engine_id(name):
     """The render engine id of WORKBENCH / EEVEE / CYCLES in this Blender: EEVEE is
     BLENDER_EEVEE before 4.2 and from 5.0, BLENDER_EEVEE_NEXT in 4.2-4.4 (read from the enum,

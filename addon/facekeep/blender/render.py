@@ -147,7 +147,7 @@ def unused_alpha_images(objects):
     for o in objects:
         for slot in getattr(o, "material_slots", ()):
             m = slot.material
-            if m is not None and m.use_nodes:
+            if m is not None and compat.uses_nodes(m):
                 visit(m.node_tree)
     # (an image without an alpha plane, 8/24/48/96 bits per pixel, has nothing to cut; 16: grey + alpha)
     return [img for img in unused - used if img.alpha_mode != "NONE" and img.depth in (16, 32, 64, 128)]
@@ -219,7 +219,7 @@ class BlenderRenderer:
         self.scene.camera = self.camera
         world = self._new(bpy.data.worlds, "FaceKeep world")
         world.color = BACKGROUND
-        world.use_nodes = True
+        compat.use_nodes(world)
         bg = world.node_tree.nodes.get("Background")
         bg.inputs["Color"].default_value = (*BACKGROUND, 1)
         bg.inputs["Strength"].default_value = 1.0
@@ -339,7 +339,7 @@ class BlenderRenderer:
     def _occlusion_material(self):
         if getattr(self, "_ao", None) is None:
             mat = self._new(bpy.data.materials, "FaceKeep occlusion")
-            mat.use_nodes = True
+            compat.use_nodes(mat)
             nt = mat.node_tree
             nt.nodes.clear()
             ao = nt.nodes.new("ShaderNodeAmbientOcclusion")
