@@ -78,7 +78,10 @@ def textured_material(name, image_path):
     tex.image = img
     links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
     bsdf.inputs["Roughness"].default_value = 0.6
-    bsdf.inputs["Specular"].default_value = 0.2
+    # "Specular" became "Specular IOR Level" in Blender 4.0 (0.5 is neutral in both)
+    specular = bsdf.inputs.get("Specular") or bsdf.inputs.get("Specular IOR Level")
+    if specular is not None:
+        specular.default_value = 0.2
     return mat
 
 
