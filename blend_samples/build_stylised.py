@@ -48,7 +48,7 @@ from facekeep.blender import compat, evaluate, scene_io, write  # noqa: E402
 from facekeep.blender.job import DetectJob  # noqa: E402
 from facekeep.blender.render import BlenderRenderer  # noqa: E402
 from facekeep.core.images import heat_colors  # noqa: E402
-from facekeep.core.report import inside_box  # noqa: E402
+from facekeep.core.report import detection_quality, inside_box  # noqa: E402
 from facekeep.core.settings import from_pairs  # noqa: E402
 
 # the held-out benchmark's contact sheet (fit, sheet), shared
@@ -244,14 +244,14 @@ def build(spec, out_dir):
 
 
 def quality(positions, normals, weights, box):
-    inside = inside_box(positions, box)
-    front = inside & (normals @ np.array([0.0, -1.0, 0.0]) > 0.2)
+    """core.report.detection_quality's recall and weight share, and the issue's precision: the
+    share of the region (weight >= 0.5) inside the box."""
+    q = detection_quality(positions, normals, weights, box)
     region = weights >= 0.5
-    total = float(weights.sum())
+    inside = inside_box(positions, box)
     return {"precision": round(float(inside[region].mean()), 4) if region.any() else 0.0,
-            "recall": round(float((weights[front] >= 0.25).mean()), 4) if front.any() else 0.0,
-            "weight_share_inside": round(float(weights[inside].sum() / total), 4) if total > 0 else 0.0,
-            "region_vertices": int(region.sum()), "face_vertices_in_box": int(front.sum())}
+            "recall": q.recall, "weight_share_inside": q.precision,
+            "region_vertices": int(region.sum()), "face_vertices_in_box": q.front_facing_face_vertices}
 
 
 def detect(path, settings, turn=None):

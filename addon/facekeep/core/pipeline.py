@@ -240,8 +240,8 @@ class Detection:
         triangles under its centre and its eyes, nose and mouth score too. On a low-poly head (a
         face painted on a cube) the face lies inside triangles whose vertices are all, or all but
         one, outside the box's circle; each such triangle's vertices gain what the circle gives
-        at that pixel. (Done for every box, it
-        cost Sydney's precision 0.54 -> 0.44 and the UFO:AI female head's recall 0.84 -> 0.82.)"""
+        at that pixel. (Done for every box, it cost Sydney's precision 0.54 -> 0.44 and the
+        UFO:AI female head's recall 0.84 -> 0.82.)"""
         x, y, bw, bh = (float(v) for v in box[:4])
         centre, r = np.array([x + bw / 2, y + bh / 2]), max(min(bw, bh) / 2, 1e-6)
         pts = [centre] + ([] if marks is None else [marks[k] for k in CORE_LANDMARKS])
@@ -476,7 +476,6 @@ class Detection:
                 agrees_little(self._confidence(filtered > 0), s.min_confidence):
             # still little agreement: the texture may hide the face (dark or blue skin, paint)
             yield from self._more_passes(renderer, progress)
-            per_view = len(self.active_passes)
             filtered, info = self._timed_region()
         if s.refine and filtered.any():
             per_view = len(self.active_passes)
