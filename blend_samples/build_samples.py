@@ -22,6 +22,8 @@ import bpy
 from mathutils import Matrix, Vector
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(os.path.dirname(HERE), "addon"))
+from facekeep.blender import compat  # noqa: E402  (what differs between 3.4 and 5.x)
 
 
 def parse_args():
@@ -65,10 +67,11 @@ def drop_non_meshes():
             bpy.data.objects.remove(o)
 
 
-def textured_material(name, image_path):
-    """A Principled material whose base colour is the image (packed into the file)."""
+def textured_material(name, image_path, roughness=0.6, specular=0.2):
+    """A Principled material whose base colour is the image (packed into the file); roughness
+    and specular None: Blender's defaults."""
     mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
+    compat.use_nodes(mat)
     nodes, links = mat.node_tree.nodes, mat.node_tree.links
     bsdf = nodes.get("Principled BSDF")
     tex = nodes.new("ShaderNodeTexImage")
@@ -77,11 +80,12 @@ def textured_material(name, image_path):
         img.pack()
     tex.image = img
     links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
-    bsdf.inputs["Roughness"].default_value = 0.6
+    if roughness is not None:
+        bsdf.inputs["Roughness"].default_value = roughness
     # "Specular" became "Specular IOR Level" in Blender 4.0 (0.5 is neutral in both)
-    specular = bsdf.inputs.get("Specular") or bsdf.inputs.get("Specular IOR Level")
-    if specular is not None:
-        specular.default_value = 0.2
+    socket = bsdf.inputs.get("Specular") or bsdf.inputs.get("Specular IOR Level")
+    if socket is not None and specular is not None:
+        socket.default_value = specular
     return mat
 
 
@@ -115,13 +119,117 @@ def assimp_to_obj(src, tmp):
     return out
 
 
+def converted(name):
+    """A source fetch.sh converted with assimp (src/converted/NAME), so that a Blender without
+    assimp or COLLADA builds the sample."""
+    path = src_path("converted", name)
+    if not os.path.exists(path):
+        raise RuntimeError(f"{path} is missing: run blend_samples/fetch.sh (it converts with assimp)")
+    return path
+
+
 # -- the samples --------------------------------------------------------------------------
+
+COLLADA = "{http://www.collada.org/2005/11/COLLADASchema}"
+
+
+def collada_meshes(path):
+    """The meshes of a COLLADA 1.4 file as Blender's COLLADA importer (gone in 5.0) makes them
+    from MakeHuman's export: per node one object with the node's matrix, the file's vertices
+    and polygons in its order, per-corner UVs and custom normals, smooth shading, and per
+    material a Principled BSDF with the effect's diffuse colour or texture. Only what that file
+    uses (polylist or triangles, one UV set, Y or Z up, metres); anything else raises."""
+    import xml.etree.ElementTree as ET
+    root = ET.parse(path).getroot()
+    ids = {el.get("id"): el for el in root.iter() if el.get("id")}
+
+    def floats(source_id):
+        source = ids[source_id.lstrip("#")]
+        arr = source.find(COLLADA + "float_array")
+        acc = source.find(f"{COLLADA}technique_common/{COLLADA}accessor")
+        values = [float(v) for v in arr.text.split()]
+        stride = int(acc.get("stride", "1"))
+        return [values[i:i + stride] for i in range(0, len(values), stride)]
+
+    folder = os.path.dirname(path)
+    materials = {}
+
+    def material(mat_id):
+        if mat_id in materials:
+            return materials[mat_id]
+        el = ids[mat_id]
+        effect = ids[el.find(COLLADA + "instance_effect").get("url").lstrip("#")]
+        diffuse = next(effect.iter(COLLADA + "diffuse"))
+        texture = diffuse.find(COLLADA + "texture")
+        if texture is not None:  # sampler -> surface -> image -> file
+            params = {p.get("sid"): p for p in effect.iter(COLLADA + "newparam")}
+            sampler = params[texture.get("texture")].find(f"{COLLADA}sampler2D/{COLLADA}source").text
+            image_id = params[sampler].find(f"{COLLADA}surface/{COLLADA}init_from").text
+            image_file = os.path.join(folder, ids[image_id].find(COLLADA + "init_from").text)
+            mat = textured_material(el.get("name"), image_file, specular=None, roughness=None)
+        else:
+            mat = bpy.data.materials.new(el.get("name"))
+            compat.use_nodes(mat)
+            colour = [float(v) for v in diffuse.find(COLLADA + "color").text.split()]
+            mat.node_tree.nodes.get("Principled BSDF").inputs["Base Color"].default_value = colour
+        materials[mat_id] = mat
+        return mat
+
+    unit = root.find(f"{COLLADA}asset/{COLLADA}unit")
+    if unit is not None and float(unit.get("meter", "1")) != 1.0:
+        raise RuntimeError(f"{path}: units of {unit.get('meter')} m (only metres are read)")
+    up = root.find(f"{COLLADA}asset/{COLLADA}up_axis")
+    up_rotation = Matrix.Rotation(math.radians(90), 4, 'X') if up is not None and up.text == "Y_UP" else Matrix()
+    objects = []
+    for node in root.iter(COLLADA + "node"):
+        inst = node.find(COLLADA + "instance_geometry")
+        if inst is None:
+            continue
+        geometry = ids[inst.get("url").lstrip("#")]
+        mesh_el = geometry.find(COLLADA + "mesh")
+        positions = floats(mesh_el.find(COLLADA + "vertices").find(COLLADA + "input").get("source"))
+        prims = [el for el in mesh_el if el.tag in (COLLADA + "polylist", COLLADA + "triangles")]
+        if len(prims) != 1:
+            raise RuntimeError(f"{path}: {len(prims)} primitive lists in one mesh (one is read)")
+        prim = prims[0]
+        inputs = {i.get("semantic"): (int(i.get("offset")), i.get("source")) for i in prim.findall(COLLADA + "input")}
+        stride = max(o for o, _ in inputs.values()) + 1
+        p = [int(v) for v in prim.find(COLLADA + "p").text.split()]
+        vcount = ([int(v) for v in prim.find(COLLADA + "vcount").text.split()] if prim.tag.endswith("polylist")
+                  else [3] * (len(p) // (3 * stride)))
+        corners = [p[i:i + stride] for i in range(0, len(p), stride)]
+        polys, start = [], 0
+        for n in vcount:
+            polys.append([c[inputs["VERTEX"][0]] for c in corners[start:start + n]])
+            start += n
+        me = bpy.data.meshes.new(geometry.get("name") or node.get("name"))
+        me.from_pydata(positions, [], polys)
+        if "TEXCOORD" in inputs:
+            uvs = floats(inputs["TEXCOORD"][1])
+            layer = me.uv_layers.new(name="UVTex")
+            for loop, c in zip(layer.data, corners):
+                loop.uv = uvs[c[inputs["TEXCOORD"][0]]][:2]
+        for poly in me.polygons:
+            poly.use_smooth = True
+        if "NORMAL" in inputs:
+            normals = floats(inputs["NORMAL"][1])
+            compat.set_custom_normals(me, [normals[c[inputs["NORMAL"][0]]] for c in corners])
+        bound = inst.find(f"{COLLADA}bind_material/{COLLADA}technique_common/{COLLADA}instance_material")
+        if bound is not None:
+            me.materials.append(material(bound.get("target").lstrip("#")))
+        me.validate()
+        obj = bpy.data.objects.new(node.get("name"), me)
+        m = [float(v) for v in node.find(COLLADA + "matrix").text.split()]
+        obj.matrix_world = up_rotation @ Matrix([m[0:4], m[4:8], m[8:12], m[12:16]])
+        bpy.context.scene.collection.objects.link(obj)
+        objects.append(obj)
+    return objects
+
 
 def build_makehuman(tmp):
     with zipfile.ZipFile(deb_path("/usr/share/assimp/models/Collada/human.zae")) as z:
         z.extractall(tmp)
-    bpy.ops.wm.collada_import(filepath=os.path.join(tmp, "human.dae"))
-    drop_non_meshes()
+    collada_meshes(os.path.join(tmp, "human.dae"))
     for o in mesh_objects():  # skin: one flat colour (MakeHuman ships no skin texture here)
         for slot in o.material_slots:
             if slot.material and "eye" not in o.name.lower():
@@ -249,8 +357,9 @@ def build_mrfixit(tmp):
     folder = deb_path("/usr/share/assimp/models/IQM")
     for f in ("Head.jpg", "Body.jpg"):
         shutil.copy(os.path.join(folder, f), tmp)
-    obj = assimp_to_obj(os.path.join(folder, "mrfixit.iqm"), tmp)
-    import_obj(obj)  # Y up, facing +X, as for the MD2 conversions
+    for f in ("mrfixit.obj", "mrfixit.mtl"):  # next to the textures its .mtl names
+        shutil.copy(converted(f), tmp)
+    import_obj(os.path.join(tmp, "mrfixit.obj"))  # Y up, facing +X, as for the MD2 conversions
     for o in mesh_objects():
         for slot in o.material_slots:
             name = slot.material.name if slot.material else ""

@@ -34,6 +34,21 @@ deb_file morse-simulator-data /usr/share/morse/data/robots/human_rig.blend
 deb_file assimp-testmodels /usr/share/assimp/models/IQM/mrfixit.iqm
 deb_file assimp-testmodels /usr/share/assimp/models/IQM/Head.jpg
 deb_file assimp-testmodels /usr/share/assimp/models/IQM/Body.jpg
+
+# What the sample builder reads converted, made here once with assimp (package assimp-utils),
+# so that a Blender without it (the Debian 13 and unstable roots) builds the core samples too:
+# Mr. Fixit's IQM to OBJ, into $src/converted/. (MakeHuman's COLLADA the builder reads itself:
+# Blender's COLLADA importer is gone from 5.0 and from Debian 13's 4.3.)
+convert() {  # convert SRC-FILE OUT-NAME
+  [ -f "$src/converted/$2" ] && return 0
+  command -v assimp >/dev/null || { echo "fetch: assimp (package assimp-utils) is needed to convert $(basename "$1")" >&2; exit 1; }
+  local part="$src/converted/.part"
+  rm -rf "$part" && mkdir -p "$part"
+  assimp export "$1" "$part/$2" >/dev/null || { echo "fetch: assimp could not convert $1" >&2; exit 1; }
+  mv "$part"/* "$src/converted/" && rmdir "$part"  # (OUT-NAME last: an .obj's .mtl sorts first)
+}
+convert "$src/root/usr/share/assimp/models/IQM/mrfixit.iqm" mrfixit.obj
+
 if [ "$want" = all ] || [ "$want" = heldout ]; then
   deb_file assimp-testmodels /usr/share/assimp/models/MD2/sydney.md2
   deb_file assimp-testmodels /usr/share/assimp/models/MD2/sydney.bmp

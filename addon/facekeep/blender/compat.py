@@ -86,3 +86,11 @@ def corner_normals(mesh):
         mesh.calc_normals_split()
         mesh.loops.foreach_get("normal", out)
     return out.reshape(-1, 3)
+
+
+def set_custom_normals(mesh, normals):
+    """Give every face corner its own normal (`normals`: one 3-vector per loop). Before 4.1 the
+    custom normals are used only with `use_auto_smooth` on; 4.1 removed the flag."""
+    if hasattr(mesh, "use_auto_smooth"):
+        mesh.use_auto_smooth = True
+    mesh.normals_split_custom_set(normals)
