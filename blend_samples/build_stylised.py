@@ -295,7 +295,7 @@ def measure(spec, path, box, settings, variants):
     for label in variants:
         objs, res, secs = detect(path, settings, VARIANTS[label]())
         v = {"status": res.status, "confidence": res.metrics.confidence, "up_axis": res.metrics.up_axis,
-             "renders": res.metrics.renders, "seconds": round(secs, 2)}
+             "renders": res.metrics.renders, "seconds": round(secs, 2), "review": getattr(res.metrics, "review", None)}
         if spec.kind == "face":
             # the copy's weights scored on the upright positions (same vertex order)
             v.update(quality(pos, nor, res.weights, box))
@@ -362,8 +362,8 @@ def main(argv):
             for label, v in row["variants"].items():
                 q = f" P {v['precision']:.2f} R {v['recall']:.2f}" if spec.kind == "face" else ""
                 print(f"STYLISED {which:6s} {spec.name:22s}   {label:6s} {v['status']:7s} conf "
-                      f"{v['confidence']:.2f} up {v['up_axis']:>2s} renders {v['renders']:3d} {v['seconds']:5.2f} s{q}",
-                      flush=True)
+                      f"{v['confidence']:.2f} up {v['up_axis']:>2s} renders {v['renders']:3d} {v['seconds']:5.2f} s{q}"
+                      f"{' REVIEW' if v['review'] else ''}", flush=True)
         result["rows"] += rows
         if rows:
             result["sets"][which] = summarise(rows, args.variants)

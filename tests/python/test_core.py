@@ -680,6 +680,30 @@ def test_a_level_0_vote_for_z_that_finds_nothing_lets_the_probe_decide(fk, monke
     assert np.abs(upright.weights - lying.weights).max() < 0.05
 
 
+def test_with_no_axis_from_any_face_both_ends_of_the_body_are_searched_as_its_top(fk, monkeypatch):
+    """Lying on its back with a face that full-body views do not show (a face painted in a few
+    texels): neither level 0 nor the probe gives an axis. The body's longest extent does: both
+    of its ends are searched as the top, head views first; the face is found under Y, where the
+    upright run finds it, and flagged for review (no face told the axis). An upright body's
+    longest extent is its height: nothing more is searched."""
+    def no_probe(det):
+        det._probe_up = lambda renderer: (None, 6)
+
+    monkeypatch.setattr(up_axis, "level_zero_axis", lambda evidence: None)
+    upright = oracle_run(oracle=UprightOracle()).result
+    lying = oracle_run(LIE, UprightOracle(LIE), patch=no_probe).result
+    assert upright.status == lying.status == "ok"
+    assert (lying.metrics.up_axis, lying.metrics.up_axis_detected) == ("Y", False)
+    assert "taken from the model's shape" in lying.metrics.review, lying.metrics.review
+    assert any("under Y, an end of the model's longest extent" in w for w in lying.metrics.warnings), \
+        lying.metrics.warnings
+    # (from other views than the upright run's: every one of its face vertices, a few more)
+    upright_face, lying_face = upright.weights >= 0.5, lying.weights >= 0.5
+    assert lying_face[upright_face].all() and lying_face.sum() <= 1.5 * upright_face.sum()
+    pos, _, _, _ = character()
+    assert up_axis.body_ends(pos, "Z") == [] and up_axis.body_ends(pos @ LIE.T, "Z") == ["Y", "-Y"]
+
+
 @pytest.mark.parametrize("second, kept", [(0.9, "Y"), (0.3, "Z"), (None, "Z")])
 def test_a_face_that_agrees_little_lets_the_other_axis_try_and_the_better_one_stays(fk, second, kept, monkeypatch):
     """Under Z a face at 0.38 (below 2 x min_confidence: a lying UFO:AI head's false face):

@@ -22,6 +22,7 @@ class Evidence:
     views: list = dataclasses.field(default_factory=list)   # core.results.View per rendered direction
     active_passes: tuple = ()       # the render passes in use (more are added when the first agree little)
     up_found: bool = False          # AUTO found this up axis (else Z was assumed)
+    up_from_shape: bool = False     # AUTO took this axis from the model's shape alone (core.up_axis.body_ends)
     warnings: list = dataclasses.field(default_factory=list)
     probe_renders: int = 0          # images that went into finding the up axis, not into this face
 

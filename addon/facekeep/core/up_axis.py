@@ -13,7 +13,10 @@ still found (probe). The decision (search):
    axis is forgotten;
 3. the search under that axis runs; when it finds no face, one that agrees little, or one that
    looks along the up axis (doubt), the other evidence gets its turn (the probe, when step 1
-   spared it, else the file's own Z) and the search with the better face is the report's.
+   spared it, else the file's own Z) and the search with the better face is the report's;
+4. when no other evidence had an axis to give (the probe saw no face either), the shape does:
+   a character lies along its longest extent, so both of its ends are searched as the top,
+   head views first (body_ends), and the better face is the report's.
 
 The images the probe and level 0 share (SharedImages) are rendered once.
 """
@@ -165,6 +168,7 @@ class Searcher(typing.Protocol):
     """What search needs of a detection run (core.pipeline.Detection)."""
     evidence: object     # core.evidence.Evidence of the current search (search replaces it)
     renders: int         # images rendered so far
+    frame_points: object  # (N, 3) the points the views frame (body_ends measures them)
 
     def level_zero(self, renderer, progress):
         """Generator: renders and scores sampling level 0 under evidence.settings."""
@@ -178,6 +182,7 @@ class Searcher(typing.Protocol):
 
     def strength(self, filtered):
         """(whether the region is a face, its confidence, the boxes on it)."""
+
 
     def looks_along_up(self, on_region):
         """Whether the face of these boxes looks along the search's up axis."""
@@ -212,6 +217,51 @@ def first_axis(run, renderer, progress):
         done = 0
     run.evidence.settings = dataclasses.replace(run.evidence.settings, up_axis=axis)
     return done
+
+
+def body_ends(points, searched):
+    """The up axes a character's head may lie along when no face has told: both ends of its
+    longest extent, unless that is the searched axis' line (an upright body's longest extent
+    is its height). The probe's six full-body views show a face painted in a few texels too
+    small to be seen; the head views under the right end frame the head."""
+    extent = points.max(axis=0) - points.min(axis=0)
+    name = "XYZ"[int(np.argmax(extent))]
+    return [] if name == searched.lstrip("-") else [name, "-" + name]
+
+
+def _search_ends(run, renderer, progress, total, first_passes, first_result, reason):
+    """Step 4 (generator): the searches under body_ends, each from its head views (sampling
+    level 0 under a turned axis shows what level 0 showed, from the same directions). Returns
+    the (filtered, info) kept, its Evidence in run.evidence."""
+    first = run.evidence
+    searched = first.settings.up_axis
+    found, confidence, _ = run.strength(first_result[0])
+    best = None
+    ends = body_ends(run.frame_points, searched)
+    before = run.renders
+    for axis in ends:
+        run.evidence = first.fresh(settings=dataclasses.replace(first.settings, up_axis=axis), up_found=False,
+                                   up_from_shape=True, active_passes=first_passes)
+        progress[:] = [0, total]
+        start = run.renders
+        filtered, info = yield from run.sample(renderer, progress, 1)
+        found2, confidence2, _ = run.strength(filtered)
+        # (a face found at either end is flagged for review: core.verdict.judge)
+        if found2 and (best is None or confidence2 > best[3]) and (not found or confidence2 > confidence):
+            best = (run.evidence, filtered, info, confidence2, axis, run.renders - start)
+    if best is not None:
+        evidence, filtered, info, confidence2, axis, own = best
+        run.evidence = evidence
+        evidence.probe_renders = run.renders - own  # every other image went into finding the axis
+        evidence.warnings.append(f"{reason} under the up axis {searched}, nor an axis in the probe views; "
+                                 f"under {axis}, an end of the model's longest extent, one at {confidence2:.2f}")
+        return filtered, info
+    run.evidence = first
+    if ends:
+        first.probe_renders += run.renders - before
+        first.warnings.append(f"{reason} under the up axis {searched}; the ends of the model's longest extent "
+                              f"({' and '.join(ends)}) were searched too and found {'less' if found else 'none'}")
+    return first_result
 
 
 def doubt(run, found, confidence, on_region):
@@ -255,7 +305,7 @@ def search(run, renderer, progress, shared, first_passes):
     else:
         axis = "Z"
     if axis is None or axis == searched:
-        return filtered, info
+        return (yield from _search_ends(run, renderer, progress, total, first_passes, (filtered, info), reason))
     first_result, before = (filtered, info), run.renders
     run.evidence = first.fresh(settings=dataclasses.replace(first.settings, up_axis=axis),
                                up_found=found_up, active_passes=first_passes)

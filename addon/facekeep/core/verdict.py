@@ -206,6 +206,11 @@ def judge(ev, fk, mesh, positions, filtered, info, renders, source_names, outlie
     reason = no_face(ev, region, confidence, agree_dirs, s.min_confidence)
     if reason is None:
         metrics.review = review_reason(confidence, s.min_confidence)
+        if not metrics.review and ev.up_from_shape:
+            # no face told the axis; under an end of the body a face-like thing at the other end
+            # is as likely (a lying block character's feet seen upside down made one at 0.62)
+            metrics.review = (f"review: the up axis {s.up_axis} was taken from the model's shape, no face "
+                              "confirmed it; check the weights in Weight Paint")
         if metrics.review:
             message = message.replace("face found", f"face found ({metrics.review})", 1)
     else:
