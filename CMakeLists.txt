@@ -8,6 +8,9 @@ option(FACEKEEP_WERROR "Treat warnings as errors" OFF)
 # Debian's Blender runs the system Python; build the module for that one, not
 # for whichever python3 comes first on PATH.
 set(FACEKEEP_PYTHON "/usr/bin/python3" CACHE FILEPATH "Python interpreter the module is built for (Blender's)")
+# or, for a Python not installed here: its include folders and ABI tag (scripts/build/release.sh)
+set(FACEKEEP_PYTHON_INCLUDE "" CACHE STRING "include folders of the Python to build for, instead of FACEKEEP_PYTHON's")
+set(FACEKEEP_PYTHON_SOABI "" CACHE STRING "that Python's SOABI, e.g. cpython-311-x86_64-linux-gnu")
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

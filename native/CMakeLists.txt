@@ -38,12 +38,32 @@ target_compile_definitions(facekeep_core PRIVATE FACEKEEP_EMBREE=${FACEKEEP_EMBR
 
 if(FACEKEEP_BUILD_PYTHON)
   set(Python_EXECUTABLE "${FACEKEEP_PYTHON}")
-  set(PYBIND11_FINDPYTHON ON)
-  find_package(Python 3 REQUIRED COMPONENTS Interpreter Development.Module)
-  find_package(pybind11 2.6 CONFIG REQUIRED)
   file(GLOB FACEKEEP_BINDINGS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/*.cpp)
-  pybind11_add_module(_native ${FACEKEEP_BINDINGS})
-  target_link_libraries(_native PRIVATE facekeep_core)
+  if(FACEKEEP_PYTHON_INCLUDE)
+    # a module for a Python that is not installed here, from its headers alone (the release
+    # build, scripts/build/release.sh: the oldest Debian root, whose own Python is older than
+    # Blender's). An extension module does not link libpython, so headers and the ABI tag are
+    # all it needs; FACEKEEP_PYTHON only runs the build's helper scripts.
+    if(NOT FACEKEEP_PYTHON_SOABI)
+      message(FATAL_ERROR "FACEKEEP_PYTHON_INCLUDE needs FACEKEEP_PYTHON_SOABI (e.g. cpython-311-x86_64-linux-gnu)")
+    endif()
+    set(PYBIND11_NOPYTHON ON)
+    find_package(pybind11 2.6 CONFIG REQUIRED)
+    add_library(_native MODULE ${FACEKEEP_BINDINGS})
+    target_include_directories(_native SYSTEM PRIVATE ${FACEKEEP_PYTHON_INCLUDE})
+    target_link_libraries(_native PRIVATE pybind11::pybind11 facekeep_core)
+    # what pybind11_add_module does: hidden symbols but the init function, no lib prefix, stripped
+    set_target_properties(_native PROPERTIES PREFIX "" SUFFIX ".${FACEKEEP_PYTHON_SOABI}.so"
+                                             CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+    target_link_options(_native PRIVATE -s)
+    set(Python_VERSION "headers ${FACEKEEP_PYTHON_SOABI}")
+  else()
+    set(PYBIND11_FINDPYTHON ON)
+    find_package(Python 3 REQUIRED COMPONENTS Interpreter Development.Module)
+    find_package(pybind11 2.6 CONFIG REQUIRED)
+    pybind11_add_module(_native ${FACEKEEP_BINDINGS})
+    target_link_libraries(_native PRIVATE facekeep_core)
+  endif()
   # the API level the add-on expects is written once, in addon/facekeep/__init__.py
   file(STRINGS ${PROJECT_SOURCE_DIR}/addon/facekeep/__init__.py FACEKEEP_API_LINE REGEX "^NATIVE_API = [0-9]+")
   string(REGEX REPLACE "^NATIVE_API = ([0-9]+).*" "\\1" FACEKEEP_NATIVE_API "${FACEKEEP_API_LINE}")
@@ -52,7 +72,8 @@ if(FACEKEEP_BUILD_PYTHON)
                                              FACEKEEP_NATIVE_API=${FACEKEEP_NATIVE_API})
   target_compile_options(_native PRIVATE -Wall -Wextra)
   # the module lands inside the add-on package: `import facekeep._native`
-  set(FACEKEEP_ADDON_DIR ${PROJECT_SOURCE_DIR}/addon/facekeep)
+  # (the release build puts it into a copy of the add-on instead)
+  set(FACEKEEP_ADDON_DIR ${PROJECT_SOURCE_DIR}/addon/facekeep CACHE PATH "where the module is written")
   set_target_properties(_native PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${FACEKEEP_ADDON_DIR}
                                            LIBRARY_OUTPUT_DIRECTORY_RELEASE ${FACEKEEP_ADDON_DIR}
                                            LIBRARY_OUTPUT_DIRECTORY_DEBUG ${FACEKEEP_ADDON_DIR})

@@ -35,10 +35,17 @@ struct BigAllocator {
     BigAllocator(const BigAllocator<U>&) {}
     T* allocate(std::size_t n) {
         const std::size_t bytes = n * sizeof(T);
+#if defined(_WIN32)
+        // no std::aligned_alloc there (aligned blocks must go back through _aligned_free),
+        // and no transparent huge pages to align for
+        if (true) {
+#else
         if (bytes < kHuge) {
+#endif
             if (void* p = std::malloc(bytes ? bytes : 1)) return static_cast<T*>(p);
             throw std::bad_alloc();
         }
+#if !defined(_WIN32)
         const std::size_t rounded = (bytes + kHuge - 1) / kHuge * kHuge;
         void* p = std::aligned_alloc(kHuge, rounded);
         if (!p) throw std::bad_alloc();
@@ -46,6 +53,7 @@ struct BigAllocator {
         madvise(p, rounded, MADV_HUGEPAGE);  // advice only: without THP nothing changes
 #endif
         return static_cast<T*>(p);
+#endif
     }
     void deallocate(T* p, std::size_t) { std::free(p); }
     template <class U>

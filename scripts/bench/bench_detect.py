@@ -17,7 +17,8 @@ import bpy
 import numpy as np
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "addon"))
+# (FACEKEEP_ADDON_PARENT: another copy of the add-on, e.g. build-release/stage with the release cores)
+sys.path.insert(0, os.environ.get("FACEKEEP_ADDON_PARENT") or os.path.join(ROOT, "addon"))
 
 from facekeep.blender import scene_io, write  # noqa: E402
 from facekeep.blender.job import DetectJob  # noqa: E402

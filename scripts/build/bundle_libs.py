@@ -6,6 +6,13 @@ finds them there and they find each other, on a machine without Debian's librari
 
     python3 scripts/build/bundle_libs.py MODULE.so     (needs ldd and patchelf)
 
+The release build (scripts/build/release.sh) sets two variables: FACEKEEP_BUNDLE_FOLDER, one
+folder for every core (built in one root, they load the same libraries), and
+FACEKEEP_SYSTEM_LIBS, libraries left to the system: an old libstdc++ bundled and loaded first
+shadows the system's newer one for everything loaded after it (Debian unstable's NumPy then
+fails: GLIBCXX_3.4.29 not found), and every system the floor admits has a libstdc++ at least
+as new as the build root's (check_floor.py checks that too).
+
 Prints the newest glibc symbol version the module and its libraries need: the oldest glibc
 a machine must have to load it.
 """
@@ -15,8 +22,17 @@ import shutil
 import subprocess
 import sys
 
+from check_floor import required_versions
+
 # glibc's own libraries: the system's, always (bundling them breaks the loader)
 GLIBC = re.compile(r"^(libc|libm|libpthread|libdl|librt|libresolv|libutil|libanl|ld-linux[-\w]*)\.so")
+
+
+def system_lib(soname):
+    """Whether a library stays the system's: glibc's, or one FACEKEEP_SYSTEM_LIBS names
+    (comma-separated sonames without their version: libstdc++,libgcc_s)."""
+    extra = [n.strip() for n in os.environ.get("FACEKEEP_SYSTEM_LIBS", "").split(",") if n.strip()]
+    return bool(GLIBC.match(soname)) or any(soname.startswith(n + ".so") for n in extra)
 
 
 def needed(path):
@@ -25,7 +41,7 @@ def needed(path):
     libs = []
     for line in out.splitlines():
         m = re.match(r"\s*(\S+) => (\S+) \(", line)
-        if m and not GLIBC.match(m.group(1)):
+        if m and not system_lib(m.group(1)):
             libs.append((m.group(1), m.group(2)))
         elif "not found" in line:
             raise SystemExit(f"bundle_libs: {line.strip()} (for {path})")
@@ -33,15 +49,13 @@ def needed(path):
 
 
 def glibc_needed(path):
-    out = subprocess.run(["objdump", "-T", path], capture_output=True, text=True).stdout
-    versions = re.findall(r"GLIBC_(\d+)\.(\d+)", out)
-    return max(((int(a), int(b)) for a, b in versions), default=(0, 0))
+    return required_versions(path).get("GLIBC", (0, 0))
 
 
 def main(module):
     module = os.path.abspath(module)
     abi = re.search(r"cpython-(\d+)", os.path.basename(module))
-    folder = f"libs_cp{abi.group(1)}" if abi else "libs"
+    folder = os.environ.get("FACEKEEP_BUNDLE_FOLDER") or (f"libs_cp{abi.group(1)}" if abi else "libs")
     dest = os.path.join(os.path.dirname(module), folder)
     # the libraries as the system resolves them, before the module points at its own copies
     subprocess.run(["patchelf", "--remove-rpath", module], check=True)
@@ -58,7 +72,7 @@ def main(module):
     subprocess.run(["patchelf", "--set-rpath", f"$ORIGIN/{folder}", module], check=True)
     size = sum(os.path.getsize(os.path.join(dest, f)) for f in os.listdir(dest))
     print(f"bundle_libs: {len(libs)} libraries ({size / 1e6:.0f} MB) in {dest}; needs glibc >= "
-          f"{newest[0]}.{newest[1]}")
+          f"{'.'.join(map(str, newest))}")
 
 
 if __name__ == "__main__":

@@ -12,11 +12,11 @@
 set -uo pipefail
 cd "$(dirname "$0")/../.."
 REPO=$(pwd)
+. scripts/build/debian_root.sh
 SUITE=${1:-trixie}
 NAME=$(basename "$0" .sh)
 ROOT=${FACEKEEP_ROOT:-/var/cache/facekeep/$SUITE}
 [ "$SUITE" = trixie ] && ROOT=${FACEKEEP_TRIXIE_ROOT:-$ROOT}  # (the old name)
-MIRROR=${FACEKEEP_DEBIAN_MIRROR:-http://deb.debian.org/debian}
 PACKAGES="blender cmake ninja-build g++ pkg-config libopencv-dev opencv-data libembree-dev libglm-dev
 pybind11-dev python3-dev python3-numpy python3-pytest python3-distributed libgtest-dev libgmock-dev libegl1 libgl1-mesa-dri xvfb xauth patchelf
 nodejs"
@@ -45,34 +45,7 @@ bind() {  # bind SRC DST: mount and remember, so the EXIT trap unmounts it
   mkdir -p "$2" && mount --bind "$1" "$2" && mounted+=("$2")
 }
 
-if [ ! -f "$ROOT/.facekeep-packages" ] || [ "$(cat "$ROOT/.facekeep-packages")" != "$PACKAGES" ]; then
-  echo "== $LABEL root: building $ROOT (debootstrap $SUITE, then: $PACKAGES)"
-  command -v debootstrap >/dev/null || DEBIAN_FRONTEND=noninteractive apt-get install -y -q debootstrap || exit 1
-  new="$ROOT.new"
-  rm -rf --one-file-system "$new"
-  debootstrap --variant=minbase "$SUITE" "$new" "$MIRROR" >/dev/null || { echo "debootstrap failed" >&2; exit 1; }
-  cp /etc/resolv.conf "$new/etc/resolv.conf"
-  # a mirror snapshot of unstable may be older than its Release file's Valid-Until
-  echo 'Acquire::Check-Valid-Until "false";' > "$new/etc/apt/apt.conf.d/99facekeep"
-  mount -t proc proc "$new/proc" && mounted+=("$new/proc")
-  chroot "$new" /bin/sh -c "apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -q \
-      --no-install-recommends $PACKAGES >/dev/null" || { echo "apt-get in the root failed" >&2; exit 1; }
-  chroot "$new" apt-get clean
-  cleanup
-  mounted=()
-  echo "$PACKAGES" > "$new/.facekeep-packages"
-  if [ -d "$ROOT" ]; then
-    if findmnt -rn -o TARGET | grep -q "^$ROOT/"; then
-      echo "$NAME: $ROOT still has mounts; not replacing it" >&2
-      exit 1
-    fi
-    rm -rf --one-file-system "$ROOT"
-  fi
-  mv "$new" "$ROOT"
-  echo "root ready in $(( $(date +%s) - t0 )) s"
-else
-  echo "== $LABEL root: cached in $ROOT"
-fi
+ensure_root "$ROOT" "$SUITE" "$PACKAGES" || exit 1
 
 mount -t proc proc "$ROOT/proc" && mounted+=("$ROOT/proc")
 bind /dev "$ROOT/dev"

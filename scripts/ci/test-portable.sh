@@ -3,32 +3,24 @@
 # minimal Debian root (debootstrap minbase + python3 + python3-numpy, nothing else; cached
 # in FACEKEEP_BARE_ROOT, default /var/cache/facekeep/bare-SUITE) gets the zip unpacked, then
 # `import facekeep._native` and a BlazeFace detection on the fixture image must give the one
-# MakeHuman face (the model files travel in the zip too).
-#   bash scripts/ci/test-portable.sh [ZIP] [SUITE]    (SUITE: bookworm for cp311, trixie for cp313, sid for cp314)
+# MakeHuman face (the model files travel in the zip too). In a root whose Python has no core
+# in the zip (Debian 11's 3.9: the glibc floor of the release zip, scripts/build/release.sh),
+# every bundled library of every core is loaded instead (the cores themselves need Blender's
+# Python; check_floor.py checks their symbols).
+#   bash scripts/ci/test-portable.sh [ZIP] [SUITE]    (SUITE: bookworm for cp311, trixie for cp313,
+#                                                       sid for cp314, bullseye for the libraries)
 # Needs root (debootstrap, chroot). Exit status non-zero when anything fails.
 set -uo pipefail
 cd "$(dirname "$0")/../.."
+. scripts/build/debian_root.sh
 ZIP=${1:-$(ls -t build/facekeep-addon-*.zip 2>/dev/null | head -1)}
 SUITE=${2:-bookworm}
 ROOT=${FACEKEEP_BARE_ROOT:-/var/cache/facekeep/bare-$SUITE}
-MIRROR=${FACEKEEP_DEBIAN_MIRROR:-http://deb.debian.org/debian}
 PACKAGES="python3 python3-numpy"
 [ -f "$ZIP" ] || { echo "test-portable: no add-on zip (build first)" >&2; exit 1; }
 [ "$(id -u)" -eq 0 ] || { echo "test-portable: needs root" >&2; exit 1; }
 
-if [ ! -f "$ROOT/.facekeep-packages" ] || [ "$(cat "$ROOT/.facekeep-packages")" != "$PACKAGES" ]; then
-  echo "== bare $SUITE root: building $ROOT"
-  rm -rf --one-file-system "$ROOT.new"
-  debootstrap --variant=minbase "$SUITE" "$ROOT.new" "$MIRROR" >/dev/null || { echo "debootstrap failed" >&2; exit 1; }
-  cp /etc/resolv.conf "$ROOT.new/etc/resolv.conf"
-  # a mirror snapshot of unstable may be older than its Release file's Valid-Until
-  echo 'Acquire::Check-Valid-Until "false";' > "$ROOT.new/etc/apt/apt.conf.d/99facekeep"
-  chroot "$ROOT.new" /bin/sh -c "apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -q \
-      --no-install-recommends $PACKAGES >/dev/null && apt-get clean" || { echo "apt-get failed" >&2; exit 1; }
-  echo "$PACKAGES" > "$ROOT.new/.facekeep-packages"
-  rm -rf --one-file-system "$ROOT"
-  mv "$ROOT.new" "$ROOT"
-fi
+ensure_root "$ROOT" "$SUITE" "$PACKAGES" || exit 1
 
 if chroot "$ROOT" /bin/sh -c 'ls /usr/lib/x86_64-linux-gnu /usr/lib 2>/dev/null | grep -Ei "opencv|embree|libtbb"'; then
   echo "test-portable: the bare root holds OpenCV/Embree/TBB libraries; it proves nothing" >&2
@@ -37,6 +29,24 @@ fi
 rm -rf "$ROOT/opt/facekeep" && mkdir -p "$ROOT/opt/facekeep"
 python3 -m zipfile -e "$ZIP" "$ROOT/opt/facekeep"
 cp tests/fixtures/makehuman_face_512.bmp "$ROOT/opt/facekeep/"
+if [ "$SUITE" = bullseye ]; then
+  chroot "$ROOT" /usr/bin/env -i PATH=/usr/bin:/bin LANG=C.UTF-8 python3 - <<'EOF'
+import ctypes, glob, os, platform, sys
+cores = sorted(glob.glob("/opt/facekeep/facekeep/_native.*.so"))
+assert cores, "no core in the zip"
+loaded = False
+print(f"glibc {platform.libc_ver()[1]}, python {sys.version.split()[0]}: loading the libraries of {len(cores)} cores")
+for folder in sorted(glob.glob("/opt/facekeep/facekeep/libs*/")):  # libs/ (shared), or libs_cpXY/
+    libs = sorted(glob.glob(folder + "*.so*"))
+    for lib in libs:
+        ctypes.CDLL(lib)  # RTLD_NOW: every symbol and every dependency resolved here or it raises
+    print(f"  {os.path.basename(folder.rstrip('/'))}/: {len(libs)} libraries loaded")
+    loaded = True
+assert loaded, "no bundled libraries"
+print("portable: OK")
+EOF
+  exit $?
+fi
 chroot "$ROOT" /usr/bin/env -i PATH=/usr/bin:/bin LANG=C.UTF-8 python3 - <<'EOF'
 import sys
 sys.path.insert(0, "/opt/facekeep")

@@ -7,7 +7,10 @@ import bpy
 import numpy as np
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-sys.path.insert(0, os.path.join(ROOT, "addon"))
+# the add-on as built here, or another copy of it (FACEKEEP_ADDON_PARENT: the folder holding
+# facekeep/, e.g. build-release/stage with the release build's cores)
+ADDON_PARENT = os.environ.get("FACEKEEP_ADDON_PARENT") or os.path.join(ROOT, "addon")
+sys.path.insert(0, ADDON_PARENT)
 SAMPLES = os.environ.get("FACEKEEP_SAMPLES", os.path.join(ROOT, "blend_samples", "cache"))
 
 import facekeep  # noqa: E402

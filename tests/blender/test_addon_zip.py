@@ -11,9 +11,9 @@ import tempfile
 import bpy
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import fkt  # noqa: E402  (puts addon/ on sys.path; removed again below)
+import fkt  # noqa: E402  (puts addon/ (ADDON_PARENT) on sys.path; removed again below)
 
-sys.path.remove(os.path.join(fkt.ROOT, "addon"))
+sys.path.remove(fkt.ADDON_PARENT)
 sys.modules.pop("facekeep", None)
 build = os.environ.get("FACEKEEP_BUILD_DIR", "build")
 zips = sorted(glob.glob(os.path.join(fkt.ROOT, build, "facekeep-addon-*.zip")))

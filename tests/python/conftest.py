@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "addon"))
+# the add-on as built here, or another copy of it (FACEKEEP_ADDON_PARENT: the folder holding
+# facekeep/, e.g. build-release/stage, the release build's cores)
+sys.path.insert(0, os.environ.get("FACEKEEP_ADDON_PARENT") or str(ROOT / "addon"))
 
 from facekeep.core.images import read_bmp  # noqa: E402
 
