@@ -3,11 +3,18 @@
 The shared samples (blend_samples/cache/, built by the host's Blender 3.4) are what every other
 test opens. In the Blender that built them this test detects on each and writes the numbers to
 blend_samples/cache/detections.json. In any other Blender it builds the core samples itself
-(blend_samples/build_samples.py into a temporary folder), checks that they are the shared ones
-(blend_samples/compare_samples.py: geometry, normals, UVs, materials) and that detection on
-them gives the reference's status, and its confidence, precision and recall within 0.05, 0.03
-and 0.03 (rendering differs a little between Blender versions: on 5.2 the victim and MakeHuman
-moved by at most 0.011 when this was written)."""
+(blend_samples/build_samples.py into a temporary folder) and checks
+- that they are the shared ones (blend_samples/compare_samples.py: geometry, normals, UVs,
+  materials), and that detection in this Blender gives the same numbers on both (the build
+  makes no difference: the victim, Mr. Fixit and the MORSE human give identical numbers in
+  5.2.2; MakeHuman confidence 1.00 against 0.963, precision 0.990 against 0.982, recall 0.976
+  against 0.992, a difference compare_samples does not show; hence confidence within 0.05,
+  precision and recall within 0.03, the bounds set before any of this was measured);
+- that detection on them gives 3.4's status, and for a face precision >= 0.9 and recall >= 0.8
+  as 3.4's does (test_detect_samples' bar). The numbers themselves move with the renderer:
+  measured, 4.3.2 within 0.01 of 3.4.1 on all four; 5.2.2 MakeHuman confidence 1.00 against
+  0.93, the MORSE human 0.90 against 0.79 and recall 0.86 against 0.92, the same on the
+  samples 3.4 built. They are printed, not bounded."""
 import json
 import os
 import subprocess
@@ -26,6 +33,7 @@ from facekeep.core.settings import Settings  # noqa: E402
 
 NAMES = ("makehuman", "victim", "mrfixit", "morse_human")
 REFERENCE = os.path.join(fkt.SAMPLES, "detections.json")
+BAR = {"precision": 0.9, "recall": 0.8}
 CLOSE = {"confidence": 0.05, "precision": 0.03, "recall": 0.03}
 
 
@@ -85,13 +93,18 @@ def main():
             diffs = compare_samples.compare(compare_samples.describe(shared[name]), compare_samples.describe(own))
             fkt.check(not diffs, f"{name}: built by {bpy.app.version_string} as by {reference['blender']} "
                                  f"({'; '.join(diffs) or 'the same'})")
-            row, ref = detect(own, name), reference["samples"][name]
-            print(f"{name}: here {row}, reference ({reference['blender']}) {ref}")
+            row, ref, theirs = detect(own, name), reference["samples"][name], detect(shared[name], name)
+            print(f"{name}: built here {row}; built by {reference['blender']}, detected here {theirs}, "
+                  f"detected there {ref}")
+            fkt.check(row["status"] == theirs["status"] and all(abs(row[k] - theirs[k]) <= CLOSE[k] for k in CLOSE
+                                                                if k in row and k in theirs),
+                      f"{name}: detection here the same on the sample built here and on {reference['blender']}'s "
+                      f"(status; {', '.join(f'{k} within {v}' for k, v in CLOSE.items())})")
             fkt.check(row["status"] == ref["status"], f"{name}: status {row['status']} as the reference's")
-            for key, tolerance in CLOSE.items():
-                if key in ref and key in row:
-                    fkt.check(abs(row[key] - ref[key]) <= tolerance,
-                              f"{name}: {key} {row[key]:.3f} within {tolerance} of {ref[key]:.3f}")
+            for key, bar in BAR.items():
+                if key in ref and ref[key] >= bar:
+                    fkt.check(row.get(key, 0.0) >= bar, f"{name}: {key} {row.get(key, 0.0):.3f} >= {bar} "
+                                                        f"as the reference's {ref[key]:.3f}")
     fkt.done()
 
 
