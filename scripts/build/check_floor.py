@@ -50,17 +50,18 @@ def main():
     if not cores:
         print(f"check_floor: no core (_native.*.so) under {args.dir}", file=sys.stderr)
         return 1
-    above = []
+    above, needs = [], []
     for path in files:
         need = required_versions(path)
+        needs.append(need)
         glibc = need.get("GLIBC", (0,))
         mark = "  ABOVE THE FLOOR" if glibc > floor or (floor_cxx and need.get("GLIBCXX", (0,)) > floor_cxx) else ""
         cxx = ".".join(map(str, need["GLIBCXX"])) if "GLIBCXX" in need else "-"
         print(f"  GLIBC_{'.'.join(map(str, glibc)):<6} GLIBCXX_{cxx:<8} {os.path.relpath(path, args.dir)}{mark}")
         if mark:
             above.append(path)
-    newest = max((required_versions(f).get("GLIBC", (0,)) for f in files), default=(0,))
-    newest_cxx = max((required_versions(f).get("GLIBCXX", (0,)) for f in files), default=(0,))
+    newest = max(n.get("GLIBC", (0,)) for n in needs)
+    newest_cxx = max(n.get("GLIBCXX", (0,)) for n in needs)
     print(f"check_floor: {len(files)} files ({len(cores)} cores) need glibc >= {'.'.join(map(str, newest))}"
           f" and libstdc++ GLIBCXX >= {'.'.join(map(str, newest_cxx))}; floor {args.glibc}"
           f"{' / ' + args.glibcxx if args.glibcxx else ''}: {'FAIL' if above else 'ok'}")

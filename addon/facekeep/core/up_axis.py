@@ -183,7 +183,6 @@ class Searcher(typing.Protocol):
     def strength(self, filtered):
         """(whether the region is a face, its confidence, the boxes on it)."""
 
-
     def looks_along_up(self, on_region):
         """Whether the face of these boxes looks along the search's up axis."""
 
@@ -229,13 +228,13 @@ def body_ends(points, searched):
     return [] if name == searched.lstrip("-") else [name, "-" + name]
 
 
-def _search_ends(run, renderer, progress, total, first_passes, first_result, reason):
+def _search_ends(run, renderer, progress, total, first_passes, first_result, found, confidence, reason):
     """Step 4 (generator): the searches under body_ends, each from its head views (sampling
-    level 0 under a turned axis shows what level 0 showed, from the same directions). Returns
-    the (filtered, info) kept, its Evidence in run.evidence."""
+    level 0 under a turned axis shows what level 0 showed, from the same directions); found and
+    confidence: the first search's. Returns the (filtered, info) kept, its Evidence in
+    run.evidence."""
     first = run.evidence
     searched = first.settings.up_axis
-    found, confidence, _ = run.strength(first_result[0])
     best = None
     ends = body_ends(run.frame_points, searched)
     before = run.renders
@@ -305,7 +304,8 @@ def search(run, renderer, progress, shared, first_passes):
     else:
         axis = "Z"
     if axis is None or axis == searched:
-        return (yield from _search_ends(run, renderer, progress, total, first_passes, (filtered, info), reason))
+        return (yield from _search_ends(run, renderer, progress, total, first_passes, (filtered, info), found,
+                                        confidence, reason))
     first_result, before = (filtered, info), run.renders
     run.evidence = first.fresh(settings=dataclasses.replace(first.settings, up_axis=axis),
                                up_found=found_up, active_passes=first_passes)
