@@ -1,23 +1,29 @@
 // Half-edge collapse simplification with quadric error and multiplicative importance.
 //
-// Based on: Garland & Heckbert 1997 (plane quadrics, optimal placement, a priority queue of
-// collapses), Hoppe 1999 / meshoptimizer's meshopt_simplify (collapses onto an existing
-// vertex's attributes, vertex kinds for seams and borders, a flip check per changed
-// triangle), the link condition of Dey et al. 1999 against non-manifold results.
+// Based on: Garland & Heckbert 1997 (plane quadrics, optimal placement, cheapest collapse
+// first), Hoppe 1999 / meshoptimizer's meshopt_simplify (collapses onto an existing vertex's
+// attributes, vertex kinds for seams and borders, a flip check per changed triangle, the
+// collapses in sorted passes), the link condition of Dey et al. 1999 against non-manifold
+// results.
 // Planes have weight 1 each, not their area (as Blender's Decimate): area weights doubled a
 // face's error against Decimate's (docs/measurements.md, "The simplifier").
 // Data flow (build): weld (Mesh) -> place_nodes -> triangles_on_nodes (and the input kept for
 // the fit) -> face_quadrics -> classify (open borders, their planes, locked and free nodes) ->
-// price_all (a heap of nodes by their cheapest collapse). Then run: pop, check it is allowed
-// (else block that target and re-evaluate), collapse, re-evaluate the survivor and its ring;
-// then the fit and the resampling (refit.cpp) -> the live triangles, over the caller's vertices.
+// price_all (every node's cheapest collapse). Then run, in passes (collapse_passes): sort the
+// collapses, make them cheapest first while their nodes are untouched in this pass and they
+// are allowed (else block that target and rank the node again), then rank again the nodes
+// around what changed; then the fit and the resampling (refit.cpp) -> the live triangles,
+// over the caller's vertices.
 // Shared with the fit: simplify_parts.h.
 #include "facekeep/simplify.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
+#include <queue>
 
 #include "check.h"
 #include "facekeep/mesh.h"
@@ -36,90 +42,44 @@ double since(std::chrono::steady_clock::time_point& t) {
     return s;
 }
 
-// A 4-ary min-heap of nodes keyed by their best collapse's cost, with each node's place
-// kept, so a node's key is updated in place: one entry per node, never a stale one.
-class NodeHeap {
+// The live triangles of a node's list (the dead ones skipped).
+class LiveTris {
 public:
-    explicit NodeHeap(std::size_t n) : place_(n, kNone) {}
-    bool empty() const { return items_.empty(); }
-    bool contains(std::uint32_t node) const { return place_[node] != kNone; }
-    std::uint32_t top() const { return items_[0].node; }
-    float key(std::uint32_t node) const { return items_[place_[node]].key; }  // node must be in the heap
-    void set(std::uint32_t node, float key) {
-        if (place_[node] == kNone) {
-            place_[node] = static_cast<std::uint32_t>(items_.size());
-            items_.push_back({key, node});
-            up(place_[node]);
-            return;
+    class It {
+    public:
+        It(const std::uint32_t* p, const std::uint32_t* end, const std::uint8_t* alive) : p_(p), end_(end), alive_(alive) {
+            skip();
         }
-        const std::uint32_t i = place_[node];
-        const float old = items_[i].key;
-        if (old == key) return;
-        items_[i].key = key;
-        if (before(items_[i], Item{old, node})) up(i);
-        else down(i);
-    }
-    void remove(std::uint32_t node) {
-        const std::uint32_t i = place_[node];
-        if (i == kNone) return;
-        place_[node] = kNone;
-        const Item last = items_.back();
-        items_.pop_back();
-        if (i == items_.size()) return;
-        items_[i] = last;
-        place_[last.node] = i;
-        up(i);
-        down(place_[last.node]);
-    }
+        std::uint32_t operator*() const { return *p_; }
+        It& operator++() {
+            ++p_;
+            skip();
+            return *this;
+        }
+        bool operator!=(const It& o) const { return p_ != o.p_; }
+
+    private:
+        void skip() {
+            while (p_ != end_ && !alive_[*p_]) ++p_;
+        }
+        const std::uint32_t *p_, *end_;
+        const std::uint8_t* alive_;
+    };
+    LiveTris(const std::uint32_t* b, const std::uint32_t* e, const std::uint8_t* alive) : b_(b), e_(e), alive_(alive) {}
+    It begin() const { return {b_, e_, alive_}; }
+    It end() const { return {e_, e_, alive_}; }
 
 private:
-    struct Item {
-        float key;
-        std::uint32_t node;
-    };
-    // equal keys: the lower node first, so a run's result does not depend on the heap's history
-    static bool before(const Item& a, const Item& b) { return a.key < b.key || (a.key == b.key && a.node < b.node); }
-    void put(std::uint32_t i, const Item& it) {
-        items_[i] = it;
-        place_[it.node] = i;
-    }
-    void up(std::uint32_t i) {
-        const Item it = items_[i];
-        while (i > 0) {
-            const std::uint32_t parent = (i - 1) / 4;
-            if (!before(it, items_[parent])) break;
-            put(i, items_[parent]);
-            i = parent;
-        }
-        put(i, it);
-    }
-    void down(std::uint32_t i) {
-        const Item it = items_[i];
-        const std::size_t n = items_.size();
-        for (;;) {
-            const std::size_t first = 4 * static_cast<std::size_t>(i) + 1;
-            if (first >= n) break;
-            std::size_t best = first;
-            for (std::size_t c = first + 1; c < std::min(first + 4, n); ++c)
-                if (before(items_[c], items_[best])) best = c;
-            if (!before(items_[best], it)) break;
-            put(i, items_[best]);
-            i = static_cast<std::uint32_t>(best);
-        }
-        put(i, it);
-    }
-    BigVector<Item> items_;
-    BigVector<std::uint32_t> place_;
+    const std::uint32_t *b_, *e_;
+    const std::uint8_t* alive_;
 };
-
 class Simplifier {
 public:
     Simplifier(const float* positions, std::size_t vertex_count, const std::uint32_t* triangles,
                std::size_t triangle_count, const float* importance, const SimplifyOptions& options)
         : opt_(options),
           caller_tris_(triangles),
-          mesh_(positions, vertex_count, triangles, triangle_count, options.weld_tolerance, /*connectivity=*/false),
-          heap_(mesh_.node_count()) {
+          mesh_(positions, vertex_count, triangles, triangle_count, options.weld_tolerance, /*connectivity=*/false) {
         phases_.weld = since(clock_);
         build(positions, triangles, triangle_count, importance);
         phases_.build = since(clock_);
@@ -129,24 +89,7 @@ public:
         SimplifyResult out;
         out.phases = phases_;
         out.input_triangles = live_triangles_;
-        const double max_error = static_cast<double>(opt_.target_error);
-        while (live_triangles_ > opt_.target_triangles && !heap_.empty()) {
-            const std::uint32_t u = heap_.top();
-            const std::uint32_t v = node_[u].target;
-            // as when it was priced: u, v and their quadrics are unchanged
-            const Quadric q = sum(node_[u].q, node_[v].q);
-            const D3 p = survivor_at(q, u, v);
-            const double error = q.w > 0 ? std::sqrt(q.eval(p) / q.w) : 0.0;
-            if (error > max_error) break;
-            if (!allowed(u, v, p)) {
-                block(u, v);  // until u's neighbourhood changes
-                evaluate(u);
-                continue;
-            }
-            collapse(u, v, p);
-            ++out.collapses;
-            out.error = std::max(out.error, static_cast<float>(error));
-        }
+        collapse_passes(out);
         out.phases.collapse = since(clock_);
         if (!opt_.keep_positions && out.collapses > 0 && opt_.refit_iterations > 0) {
             fit_.prepare(lod());
@@ -194,11 +137,7 @@ private:
         place_nodes(positions, importance);
         const std::vector<std::uint32_t> degree = triangles_on_nodes(positions, triangles, t_count);
         if (!opt_.keep_positions || opt_.measure_distances) fit_.keep_input(lod(), degree, t_count);
-        node_tris_.resize(node_.size());
-        for (std::size_t i = 0; i < node_.size(); ++i) node_tris_[i].reserve(degree[i]);
-        for (std::size_t t = 0; t < t_count; ++t)
-            if (tri_alive_[t])
-                for (int k = 0; k < 3; ++k) node_tris_[tri_[6 * t + k]].push_back(static_cast<std::uint32_t>(t));
+        adjacency();
         face_quadrics();
         classify();
         price_all();
@@ -276,7 +215,7 @@ private:
         for (std::uint32_t x = 0; x < n; ++x) {
             ++stamp_counter_;
             ring_.clear();
-            for (std::uint32_t t : node_tris_[x])
+            for (std::uint32_t t : live_tris(x))
                 for (int k = 0; k < 3; ++k) {
                     const std::uint32_t y = tri_[6 * t + k];
                     if (y == x) continue;
@@ -293,7 +232,7 @@ private:
                 if (count_[y] != 1) continue;
                 ++borders;
                 if (x < y)
-                    for (std::uint32_t t : node_tris_[x])
+                    for (std::uint32_t t : live_tris(x))
                         if (contains(t, y)) add_border_plane(t, x, y);
             }
             if (borders > 0) node_[x].border = 1;
@@ -306,37 +245,209 @@ private:
             if (node_[x].border || node_[x].locked) node_[x].free = 0;
     }
 
-    // Every node's cheapest collapse, in parallel (nothing is blocked or dead yet: what
-    // evaluate() finds, without its visit marks), then into the heap in node order.
+    // Every node's cheapest collapse (nothing is blocked yet).
     void price_all() {
         const std::size_t n = node_.size();
         blocked_head_.assign(n, kNone);
-        place_target_.resize(n);
-        place_cost_.resize(n);
-        const auto ln = static_cast<std::int64_t>(n);
-#pragma omp parallel
+        cost_.assign(n, kNoCost);
+        target_.resize(n);
+        is_dirty_.assign(n, 0);
+        rank(n, [](std::size_t i) { return static_cast<std::uint32_t>(i); });
+    }
+
+    // The cheapest collapse that is not blocked of nodes node_at(0 .. count - 1), into their
+    // target and cost_ (none: target itself, cost kNoCost), in parallel: ranking a node reads
+    // the mesh and writes only the node's own entries (and drops dead triangles from its own
+    // list), so the result does not depend on the threads.
+    template <class At>
+    void rank(std::size_t count, At&& node_at) {
+        const auto ln = static_cast<std::int64_t>(count);
+#pragma omp parallel if (ln > 2048)
         {
             std::vector<std::uint32_t> seen;
-#pragma omp for schedule(dynamic, 4096)
-            for (std::int64_t i = 0; i < ln; ++i) {
-                const auto u = static_cast<std::uint32_t>(i);
-                place_target_[u] = u;
-                if (node_[u].locked) continue;
-                seen.clear();
-                place_target_[u] = cheapest(u, node_tris_[u], place_cost_[u], [&](std::uint32_t y) {
-                    if (y == u || std::find(seen.begin(), seen.end(), y) != seen.end()) return true;
-                    seen.push_back(y);
-                    return false;
-                });
+#pragma omp for schedule(dynamic, 1024)
+            for (std::int64_t i = 0; i < ln; ++i) rank_one(node_at(static_cast<std::size_t>(i)), seen);
+        }
+    }
+
+    void rank_one(std::uint32_t u, std::vector<std::uint32_t>& seen) {
+        target_[u] = u;
+        cost_[u] = kNoCost;
+        if (!node_[u].alive || node_[u].locked) return;
+        seen.clear();
+        for (std::uint32_t b = blocked_head_[u]; b != kNone; b = blocked_pool_[b].next)
+            seen.push_back(blocked_pool_[b].target);
+        double best;
+        const std::uint32_t v = cheapest(u, live_tris(u), best, [&](std::uint32_t y) {
+            if (y == u || std::find(seen.begin(), seen.end(), y) != seen.end()) return true;
+            seen.push_back(y);
+            return false;
+        });
+        if (v == u) return;
+        target_[u] = v;
+        cost_[u] = static_cast<float>(std::min(best, static_cast<double>(std::numeric_limits<float>::max())));
+    }
+
+    // The collapses in passes, as meshoptimizer's simplifier makes them: rank every node's
+    // cheapest collapse, sort them, make them cheapest first, each node in at most one
+    // collapse per pass (a collapse's cost depends only on its two nodes, so the costs ranked
+    // at the pass's start hold for every collapse it makes; whether a collapse is allowed is
+    // checked on the mesh as it is then), and rank again only the nodes around what changed.
+    // A pass ends at meshoptimizer's limit: past 1.5 times the cost of the collapse the pass
+    // would need if every second one were made (the rest are locked or refused). Instead of
+    // a heap update per collapse: a sort per pass, the ranking on both cores.
+    void collapse_passes(SimplifyResult& out) {
+        const double max_error = static_cast<double>(opt_.target_error);
+        std::vector<std::uint8_t> lock(node_.size());
+        std::vector<Candidate> order;
+        double dearest = 0;
+        while (live_triangles_ > opt_.target_triangles) {
+            sort_candidates(order);
+            if (order.empty()) return;
+            const std::size_t edge_goal = (live_triangles_ - opt_.target_triangles) / 2;
+            const double pass_limit =
+                edge_goal < order.size() ? 1.5 * order[edge_goal].cost : std::numeric_limits<double>::infinity();
+            std::size_t made = 0, refused = 0;
+            std::fill(lock.begin(), lock.end(), std::uint8_t{0});
+            // a node whose collapse was refused is ranked again at once and waits here, in
+            // cost order with the sorted ones (its next collapse may be as cheap)
+            std::priority_queue<Candidate, std::vector<Candidate>, std::greater<Candidate>> late;
+            // the next unlocked candidates in order, their data asked for from memory as
+            // they come in (a collapse lands anywhere in the mesh: the loop waits for memory)
+            Window window(order, lock);
+            while (live_triangles_ > opt_.target_triangles) {
+                window.fill(*this);
+                Candidate k;
+                if (!late.empty() && (window.empty() || late.top() < window.front())) {
+                    k = late.top();
+                    late.pop();
+                } else if (!window.empty()) {
+                    k = window.pop();
+                } else {
+                    break;
+                }
+                const std::uint32_t u = k.u, v = k.v;
+                if (lock[u] || lock[v]) continue;
+                const double c = k.cost;
+                if (c > pass_limit && c > dearest && made + refused > 0) break;
+                // as when it was ranked: u, v and their quadrics are unchanged
+                const Quadric q = sum(node_[u].q, node_[v].q);
+                const D3 p = survivor_at(q, u, v);
+                const double error = q.w > 0 ? std::sqrt(q.eval(p) / q.w) : 0.0;
+                if (error > max_error) return;
+                if (!allowed(u, v, p)) {
+                    block(u, v);  // until u's neighbourhood changes
+                    ++refused;
+                    rank_one(u, seen_);
+                    if (target_[u] != u) late.push({cost_[u], u, target_[u]});
+                    continue;
+                }
+                collapse(u, v, p);
+                lock[u] = lock[v] = 1;
+                ++made;
+                ++out.collapses;
+                out.error = std::max(out.error, static_cast<float>(error));
+                dearest = std::max(dearest, c);
+            }
+            if (made == 0 && refused == 0) return;
+            adjacency();
+            // in node order (neighbours in the mesh are mostly near in memory)
+            std::sort(dirty_.begin(), dirty_.end());
+            rank(dirty_.size(), [&](std::size_t i) { return dirty_[i]; });
+            for (std::uint32_t x : dirty_) is_dirty_[x] = 0;
+            dirty_.clear();
+        }
+    }
+
+    // A node's collapse as ranked: cheapest first, equal costs in node order.
+    struct Candidate {
+        float cost;
+        std::uint32_t u, v;
+        bool operator<(const Candidate& o) const { return cost < o.cost || (cost == o.cost && u < o.u); }
+        bool operator>(const Candidate& o) const { return o < *this; }
+    };
+
+    // The next unlocked candidates in order, at most kSize, each one's data asked for from
+    // memory in stages as it moves up (its nodes and lists, then its triangles, then its
+    // neighbours' nodes), so that it is in cache when its turn comes.
+    class Window {
+    public:
+        Window(const std::vector<Candidate>& order, const std::vector<std::uint8_t>& lock) : order_(order), lock_(lock) {}
+        bool empty() const { return head_ == tail_; }
+        const Candidate& front() const { return ring_[head_ % kSize]; }
+        Candidate pop() { return ring_[head_++ % kSize]; }
+        void fill(const Simplifier& s) {
+            while (tail_ - head_ < kSize && next_ < order_.size()) {
+                if (next_ + 32 < order_.size()) {
+                    __builtin_prefetch(&lock_[order_[next_ + 32].u]);
+                    __builtin_prefetch(&lock_[order_[next_ + 32].v]);
+                }
+                const Candidate& k = order_[next_++];
+                if (lock_[k.u] || lock_[k.v]) continue;
+                ring_[tail_ % kSize] = k;
+                ++tail_;
+                s.prefetch_nodes(k);
+                if (tail_ - head_ > 4) s.prefetch_lists(ring_[(tail_ - 5) % kSize]);
+                if (tail_ - head_ > 8) s.prefetch_triangles(ring_[(tail_ - 9) % kSize]);
+                if (tail_ - head_ > 12) s.prefetch_rings(ring_[(tail_ - 13) % kSize]);
             }
         }
-        for (std::uint32_t u = 0; u < n; ++u)
-            if (place_target_[u] != u) {
-                node_[u].target = place_target_[u];
-                heap_.set(u, static_cast<float>(place_cost_[u]));
-            }
-        BigVector<std::uint32_t>().swap(place_target_);
-        BigVector<double>().swap(place_cost_);
+
+    private:
+        static constexpr std::size_t kSize = 16;
+        const std::vector<Candidate>& order_;
+        const std::vector<std::uint8_t>& lock_;
+        std::array<Candidate, kSize> ring_{};
+        std::size_t head_ = 0, tail_ = 0, next_ = 0;
+    };
+    void prefetch_nodes(const Candidate& k) const {
+        for (std::uint32_t x : {k.u, k.v}) {
+            __builtin_prefetch(&node_[x]);
+            __builtin_prefetch(reinterpret_cast<const char*>(&node_[x]) + 64);
+            __builtin_prefetch(&adj_first_[x]);
+        }
+    }
+    void prefetch_lists(const Candidate& k) const {
+        for (std::uint32_t x : {k.u, k.v}) {
+            for (std::uint32_t i = adj_first_[x]; i < adj_first_[x + 1]; i += 16) __builtin_prefetch(&adj_[i]);
+        }
+    }
+    void prefetch_triangles(const Candidate& k) const {
+        for (std::uint32_t x : {k.u, k.v})
+            for (std::uint32_t i = adj_first_[x]; i < adj_first_[x + 1]; ++i)
+                __builtin_prefetch(&tri_[6 * adj_[i]]), __builtin_prefetch(&tri_alive_[adj_[i]]);
+    }
+    void prefetch_rings(const Candidate& k) const {
+        for (std::uint32_t x : {k.u, k.v})
+            for (std::uint32_t t : live_tris(x))
+                for (int c = 0; c < 3; ++c) __builtin_prefetch(&node_[tri_[6 * t + c]]);
+    }
+
+    // The nodes' collapses, cheapest first: a counting sort on the top 16 bits of the costs
+    // (8 of exponent, 7 of mantissa: costs within 1 % may swap), equal keys in node order.
+    void sort_candidates(std::vector<Candidate>& order) {
+        std::vector<std::uint32_t> start(kSortBins + 1, 0);
+        const std::size_t n = node_.size();
+        std::size_t count = 0;
+        for (std::size_t u = 0; u < n; ++u)
+            if (target_[u] != u) ++start[sort_key(cost_[u]) + 1], ++count;
+        for (std::size_t k = 0; k < kSortBins; ++k) start[k + 1] += start[k];
+        order.resize(count);
+        for (std::size_t u = 0; u < n; ++u)
+            if (target_[u] != u) order[start[sort_key(cost_[u])]++] = {cost_[u], static_cast<std::uint32_t>(u), target_[u]};
+    }
+    static constexpr std::size_t kSortBins = std::size_t{1} << 16;
+    static std::uint32_t sort_key(float cost) {
+        std::uint32_t bits;
+        std::memcpy(&bits, &cost, sizeof bits);
+        return bits >> 15;  // cost >= 0: the sign bit is 0
+    }
+
+    // x is ranked again after this pass
+    void mark(std::uint32_t x) {
+        if (is_dirty_[x]) return;
+        is_dirty_[x] = 1;
+        dirty_.push_back(x);
     }
 
     // The plane through border edge a-b, perpendicular to its triangle: holds the border.
@@ -400,7 +511,7 @@ private:
     // The neighbour of u over `tris` that u collapses onto most cheaply (u itself if none) and
     // its cost in `best`; skip(y): y was seen already, or is blocked (the caller's marks)
     template <class Skip>
-    std::uint32_t cheapest(std::uint32_t u, const std::vector<std::uint32_t>& tris, double& best, Skip&& skip) const {
+    std::uint32_t cheapest(std::uint32_t u, const LiveTris& tris, double& best, Skip&& skip) const {
         best = std::numeric_limits<double>::infinity();
         std::uint32_t best_v = u;
         // the neighbours' nodes (two cache lines each) asked for from memory all at once: the
@@ -424,36 +535,27 @@ private:
         return best_v;
     }
 
-    // u's cheapest collapse that is not blocked, into the heap (or u out of it)
-    void evaluate(std::uint32_t u) {
-        if (!node_[u].alive || node_[u].locked) {
-            heap_.remove(u);
-            return;
-        }
-        ++stamp_counter_;
-        node_[u].stamp = stamp_counter_;
-        for (std::uint32_t b = blocked_head_[u]; b != kNone; b = blocked_pool_[b].next)
-            node_[blocked_pool_[b].target].stamp = stamp_counter_;
-        double best;
-        const std::uint32_t best_v = cheapest(u, live_tris(u), best, [&](std::uint32_t y) {
-            if (node_[y].stamp == stamp_counter_) return true;
-            node_[y].stamp = stamp_counter_;
-            return false;
-        });
-        if (best_v == u) {
-            heap_.remove(u);
-            return;
-        }
-        node_[u].target = best_v;
-        heap_.set(u, static_cast<float>(best));
+    // Each node's triangles, in one array (adj_, from adj_first_[x] on), made from the live
+    // triangles at the build and after every pass. During a pass a collapse u -> v does not
+    // add u's triangles to v's list: v is locked for the rest of the pass, and the lists the
+    // pass still reads (of nodes in no collapse yet) hold all their live triangles (a
+    // triangle changes its corners, never its nodes' lists, unless it dies).
+    void adjacency() {
+        const std::size_t n = node_.size(), t_count = tri_alive_.size();
+        adj_first_.assign(n + 1, 0);
+        for (std::size_t t = 0; t < t_count; ++t)
+            if (tri_alive_[t])
+                for (int k = 0; k < 3; ++k) ++adj_first_[tri_[6 * t + k] + 1];
+        for (std::size_t x = 0; x < n; ++x) adj_first_[x + 1] += adj_first_[x];
+        adj_.resize(adj_first_[n]);
+        fill_.assign(adj_first_.begin(), adj_first_.end() - 1);
+        for (std::size_t t = 0; t < t_count; ++t)
+            if (tri_alive_[t])
+                for (int k = 0; k < 3; ++k) adj_[fill_[tri_[6 * t + k]]++] = static_cast<std::uint32_t>(t);
     }
 
-    // u's live triangles, dead ones dropped from its list
-    std::vector<std::uint32_t>& live_tris(std::uint32_t u) {
-        auto& list = node_tris_[u];
-        list.erase(std::remove_if(list.begin(), list.end(), [&](std::uint32_t t) { return !tri_alive_[t]; }),
-                   list.end());
-        return list;
+    LiveTris live_tris(std::uint32_t x) const {
+        return {adj_.data() + adj_first_[x], adj_.data() + adj_first_[x + 1], tri_alive_.data()};
     }
 
     bool contains(std::uint32_t t, std::uint32_t node) const {
@@ -529,8 +631,7 @@ private:
 
     // u -> v with the survivor at p, after allowed(u, v, p)
     void collapse(std::uint32_t u, std::uint32_t v, const D3& p) {
-        auto& tris_u = node_tris_[u];
-        for (std::uint32_t t : tris_u) {
+        for (std::uint32_t t : live_tris(u)) {
             if (contains(t, v)) {
                 tri_alive_[t] = 0;
                 --live_triangles_;
@@ -543,49 +644,26 @@ private:
                     tri_[6 * t + 3 + k] = m.second;
                     break;
                 }
-            node_tris_[v].push_back(t);
         }
-        std::vector<std::uint32_t>().swap(tris_u);
         blocked_head_[u] = kNone;
         node_[v].q += node_[u].q;
         node_[v].pos = p;
         node_[u].alive = 0;
+        target_[u] = u;  // no collapse
         fit_.collapsed(u, v);
-        heap_.remove(u);
 
-        // the costs that changed: v's (its quadric grew) and its neighbours' collapses onto v;
-        // their neighbourhoods changed, so what was blocked is tried again
-        ring_.clear();
-        ++stamp_counter_;
-        node_[v].stamp = stamp_counter_;
-        for (std::uint32_t t : live_tris(v))
-            for (int k = 0; k < 3; ++k) {
-                const std::uint32_t x = tri_[6 * t + k];
-                if (node_[x].stamp == stamp_counter_) continue;
-                node_[x].stamp = stamp_counter_;
-                ring_.push_back(x);
-            }
+        // what changed: v's quadric and position, and the neighbourhoods of v and its ring, so
+        // their collapses are ranked again and what was blocked there is tried again
+        mark(v);
         blocked_head_[v] = kNone;
-        evaluate(v);
-        for (std::uint32_t x : ring_) {
-            if (!node_[x].alive || node_[x].locked) continue;
-            if (node_[x].target == u || node_[x].target == v || !heap_.contains(x)) {
-                // its best collapse went away or got dearer, or it had none: look again
-                blocked_head_[x] = kNone;
-                evaluate(x);
-                continue;
-            }
-            // else only x -> v changed (x's other costs depend on quadrics and positions that did not)
-            if (!node_[x].free && node_[v].free) continue;
-            D3 at;
-            const double c = priced(x, v, at);
-            if (static_cast<float>(c) < heap_.key(x)) {
-                node_[x].target = v;
-                heap_.set(x, static_cast<float>(c));
-            }
-        }
+        for (std::uint32_t w : {u, v})  // v's triangles: its own and u's that live on
+            for (std::uint32_t t : live_tris(w))
+                for (int k = 0; k < 3; ++k) {
+                    const std::uint32_t x = tri_[6 * t + k];
+                    mark(x);
+                    blocked_head_[x] = kNone;
+                }
     }
-
 
     // (first: the clock starts before the weld, the first thing the constructor does)
     std::chrono::steady_clock::time_point clock_ = std::chrono::steady_clock::now();
@@ -593,12 +671,11 @@ private:
     SimplifyOptions opt_;
     const std::uint32_t* caller_tris_;  // the caller's triangles (its vertex indices), as given
     Mesh mesh_;
-    NodeHeap heap_;
     Fit fit_;  // the input as it was, and the fit after the collapses (refit.cpp)
     BigVector<Node> node_;
     BigVector<std::uint32_t> tri_;  // per triangle: 3 nodes, then its 3 corners' input vertices
     BigVector<std::uint8_t> tri_alive_;
-    std::vector<std::vector<std::uint32_t>> node_tris_;
+    BigVector<std::uint32_t> adj_first_, adj_, fill_;  // adjacency()
     // collapses found not allowed, per node, until its neighbourhood changes: a linked list in
     // one pool (blocks are rare; a vector per node cost 24 bytes and a page fault per 170 nodes)
     struct Blocked {
@@ -610,8 +687,12 @@ private:
         blocked_pool_.push_back({v, blocked_head_[u]});
         blocked_head_[u] = static_cast<std::uint32_t>(blocked_pool_.size() - 1);
     }
-    BigVector<std::uint32_t> place_target_;
-    BigVector<double> place_cost_;
+    static constexpr float kNoCost = std::numeric_limits<float>::infinity();
+    BigVector<float> cost_;  // each node's cheapest collapse's cost, as ranked
+    BigVector<std::uint32_t> target_;  // and where it goes (the node itself: none)
+    BigVector<std::uint8_t> is_dirty_;
+    std::vector<std::uint32_t> dirty_;  // the nodes to rank again after this pass
+    std::vector<std::uint32_t> seen_;
     std::vector<std::uint32_t> count_, ring_;
     std::uint32_t stamp_counter_ = 0;
     std::vector<std::pair<std::uint32_t, std::uint32_t>> wedge_map_;

@@ -148,7 +148,6 @@ struct Node {
     Quadric q;
     D3 pos{0.0};
     float weight = 0.0f;            // importance
-    std::uint32_t target = 0;       // where the collapse in the heap goes
     std::uint32_t stamp = 0;        // visit marks
     std::uint8_t alive = 1, locked = 0, border = 0, free = 1;
 };
