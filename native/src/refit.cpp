@@ -90,9 +90,9 @@ std::uint32_t Fit::survivor(const LodView& lod, std::uint32_t x) {
 
 // The triangle of `surface` nearest p (kNone if the seeds gave none) and the barycentric
 // weights w of the point on it: the triangles `seed` offers (seed(consider, expand): consider
-// one triangle, or expand a node, all its triangles), then those around the best one's corners
-// while that brings it nearer (a walk over the surface, `steps` at most). A node is expanded
-// once: the best triangle's new corners are mostly one or two.
+// one triangle, or expand a node, all its triangles), then, while the point is on the best
+// one's border and that brings it nearer, those around the nodes of that edge or corner (a
+// walk over the surface, `steps` at most). A node is expanded once.
 template <class Surface, class Seed>
 std::uint32_t Fit::nearest(const Surface& surface, const D3& p, int steps, Seed&& seed, double w[3]) {
     double best = std::numeric_limits<double>::infinity();
@@ -113,8 +113,13 @@ std::uint32_t Fit::nearest(const Surface& surface, const D3& p, int steps, Seed&
     };
     seed(consider, expand);
     for (int step = 0; step < steps && best_t != kNone; ++step) {
+        // the nearest point inside the best triangle: p is over it, the walk ends; on an
+        // edge or a corner: on across it, from that edge's or corner's nodes only
+        if (w[0] > 0 && w[1] > 0 && w[2] > 0) break;
         const std::uint32_t was = best_t;
-        for (int k = 0; k < 3; ++k) expand(surface.node(was, k));
+        const bool on[3] = {w[0] > 0, w[1] > 0, w[2] > 0};
+        for (int k = 0; k < 3; ++k)
+            if (on[k]) expand(surface.node(was, k));
         if (best_t == was) break;
     }
     return best_t;
