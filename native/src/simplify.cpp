@@ -248,7 +248,6 @@ private:
     // Every node's cheapest collapse (nothing is blocked yet).
     void price_all() {
         const std::size_t n = node_.size();
-        blocked_head_.assign(n, kNone);
         cost_.assign(n, kNoCost);
         target_.resize(n);
         is_dirty_.assign(n, 0);
@@ -275,7 +274,7 @@ private:
         cost_[u] = kNoCost;
         if (!node_[u].alive || node_[u].locked) return;
         seen.clear();
-        for (std::uint32_t b = blocked_head_[u]; b != kNone; b = blocked_pool_[b].next)
+        for (std::uint32_t b = node_[u].blocked; b != kNone; b = blocked_pool_[b].next)
             seen.push_back(blocked_pool_[b].target);
         double best;
         const std::uint32_t v = cheapest(u, live_tris(u), best, [&](std::uint32_t y) {
@@ -645,7 +644,7 @@ private:
                     break;
                 }
         }
-        blocked_head_[u] = kNone;
+        node_[u].blocked = kNone;
         node_[v].q += node_[u].q;
         node_[v].pos = p;
         node_[u].alive = 0;
@@ -655,13 +654,13 @@ private:
         // what changed: v's quadric and position, and the neighbourhoods of v and its ring, so
         // their collapses are ranked again and what was blocked there is tried again
         mark(v);
-        blocked_head_[v] = kNone;
+        node_[v].blocked = kNone;
         for (std::uint32_t w : {u, v})  // v's triangles: its own and u's that live on
             for (std::uint32_t t : live_tris(w))
                 for (int k = 0; k < 3; ++k) {
                     const std::uint32_t x = tri_[6 * t + k];
                     mark(x);
-                    blocked_head_[x] = kNone;
+                    node_[x].blocked = kNone;
                 }
     }
 
@@ -681,11 +680,10 @@ private:
     struct Blocked {
         std::uint32_t target, next;
     };
-    BigVector<std::uint32_t> blocked_head_;
     std::vector<Blocked> blocked_pool_;
     void block(std::uint32_t u, std::uint32_t v) {
-        blocked_pool_.push_back({v, blocked_head_[u]});
-        blocked_head_[u] = static_cast<std::uint32_t>(blocked_pool_.size() - 1);
+        blocked_pool_.push_back({v, node_[u].blocked});
+        node_[u].blocked = static_cast<std::uint32_t>(blocked_pool_.size() - 1);
     }
     static constexpr float kNoCost = std::numeric_limits<float>::infinity();
     BigVector<float> cost_;  // each node's cheapest collapse's cost, as ranked

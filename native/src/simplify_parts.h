@@ -149,6 +149,7 @@ struct Node {
     D3 pos{0.0};
     float weight = 0.0f;            // importance
     std::uint32_t stamp = 0;        // visit marks
+    std::uint32_t blocked = 0xffffffffu;  // the first of its blocked collapses (simplify.cpp), or none
     std::uint8_t alive = 1, locked = 0, border = 0, free = 1;
 };
 
