@@ -173,6 +173,33 @@ def test_names_counts_and_carried_data():
     fkt.check(front.mean() > 0.6, f"Head_LOD3: {front.mean():.2f} of its vertices on the face side")
 
 
+def test_seams_and_sharp_edges_survive_on_kept_edges():
+    arm, head, body = character()
+    flagged = {}
+    for o, field in ((head, "use_seam"), (body, "use_edge_sharp")):
+        co = np.array([v.co for v in o.data.vertices])
+        for e in o.data.edges:  # a meridian of seams on the head, a ring of sharp edges on the body
+            a, b = e.vertices
+            on = (abs(co[a, 0]) < 1e-6 and abs(co[b, 0]) < 1e-6) if o is head else abs(co[a, 2] - co[b, 2]) < 1e-6 and co[a, 2] > 0
+            setattr(e, field, bool(on))
+        flagged[o.name] = {tuple(sorted(e.vertices)) for e in o.data.edges if getattr(e, field)}
+        fkt.check(flagged[o.name], f"{o.name}: no {field} edge to carry")
+    fkt.check(bpy.ops.object.facekeep_make_lods() == {'FINISHED'}, "operator")
+    carried = 0
+    for src, field in ((head, "use_seam"), (body, "use_edge_sharp")):
+        for k in range(1, len(RATIOS) + 1):
+            dst = bpy.data.objects[lod.lod_name(src.name, k)]
+            orig = np.empty(len(dst.data.vertices), np.int32)
+            dst.data.attributes["orig_index"].data.foreach_get("value", orig)
+            for e in dst.data.edges:
+                pair = tuple(sorted(int(orig[v]) for v in e.vertices))
+                want = pair in flagged[src.name]
+                fkt.check(getattr(e, field) == want, f"{dst.name}: edge {pair} {field} {getattr(e, field)}, the source's {want}")
+                fkt.check(not e.use_seam or field == "use_seam", f"{dst.name}: edge {pair} got a seam")
+                carried += want
+    fkt.check(carried > 0, "no flagged edge survived to be checked")
+
+
 def test_armature_deforms_the_lod():
     arm, head, body = character()
     bpy.ops.object.facekeep_make_lods()

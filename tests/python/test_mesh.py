@@ -68,3 +68,26 @@ def test_occluders(fk):
         fk.Occluders(pos, np.zeros((0, 3), np.int32))
     with pytest.raises(ValueError, match="out of range"):
         fk.Occluders(pos, np.array([[0, 1, 9]]))
+
+
+def test_unique_rows_is_np_unique_of_the_rows():
+    from facekeep.core.geometry import unique_rows
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        n = int(rng.integers(1, 200))
+        cols = []
+        for kind in rng.integers(0, 4, int(rng.integers(1, 5))):
+            if kind == 0:
+                cols.append(rng.integers(0, 5, n))
+            elif kind == 1:
+                cols.append((rng.integers(-3, 3, n) * 0.5).astype(np.float32))
+            elif kind == 2:  # sparse and huge: the key must not overflow
+                cols.append(rng.integers(0, 2 ** 40, n) * rng.integers(0, 2, n))
+            else:  # -0.0 and 0.0 are one value, as np.unique has them
+                cols.append(rng.choice([0.0, -0.0, 1.5, -2.0], n))
+        _, first, inverse = np.unique(np.stack([c.astype(np.float64) for c in cols], axis=1), axis=0,
+                                      return_index=True, return_inverse=True)
+        got_first, got_inverse = unique_rows(cols)
+        assert np.array_equal(got_first, first) and np.array_equal(got_inverse, inverse.ravel())
+    first, inverse = unique_rows([np.zeros(0, np.int64)])
+    assert len(first) == 0 and len(inverse) == 0

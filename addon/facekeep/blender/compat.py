@@ -94,3 +94,20 @@ def set_custom_normals(mesh, normals):
     if hasattr(mesh, "use_auto_smooth"):
         mesh.use_auto_smooth = True
     mesh.normals_split_custom_set(normals)
+
+
+def mesh_from_triangles(mesh, positions, triangles):
+    """Fill an empty mesh with vertices (V, 3) and triangles (T, 3) from NumPy arrays in bulk
+    (from_pydata takes Python lists: 2 s of tolist() alone for a 1.8M-triangle character's
+    LODs). Before 4.0 a face's loop_total is set too; from 4.0 it follows from loop_start."""
+    import numpy as np
+    t = len(triangles)
+    mesh.vertices.add(len(positions))
+    mesh.loops.add(3 * t)
+    mesh.polygons.add(t)
+    mesh.vertices.foreach_set("co", np.ascontiguousarray(positions, np.float32).ravel())
+    mesh.loops.foreach_set("vertex_index", np.ascontiguousarray(triangles, np.int32).ravel())
+    mesh.polygons.foreach_set("loop_start", np.arange(0, 3 * t, 3, dtype=np.int32))
+    if bpy.app.version < (4, 0, 0):
+        mesh.polygons.foreach_set("loop_total", np.full(t, 3, np.int32))
+    mesh.update(calc_edges=True)

@@ -16,6 +16,7 @@ import numpy as np
 from ..core import lod as core_lod
 from ..core.errors import FaceKeepError
 from ..core.formats import LodLevel, LodLink, LodReport, StoredResult
+from ..core.geometry import unique_rows
 from ..core.results import landmark_positions
 from . import compat, write
 
@@ -59,13 +60,12 @@ def wedges(mesh):
     mesh.polygons.foreach_get("loop_total", totals)
     order = np.argsort(starts, kind="stable")  # faces own consecutive runs of loops
     loop_poly = np.repeat(order, totals[order])
-    columns = [loop_vert.astype(np.float64), poly_mat[loop_poly].astype(np.float64)]
+    columns = [loop_vert, poly_mat[loop_poly]]
     for layer in mesh.uv_layers:
         uv = np.empty(nl * 2, np.float32)
         layer.data.foreach_get("uv", uv)
-        columns += [uv[0::2].astype(np.float64), uv[1::2].astype(np.float64)]
-    keys = np.stack(columns, axis=1)
-    _, first, wedge_of_loop = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+        columns += [uv[0::2], uv[1::2]]
+    first, wedge_of_loop = unique_rows(columns)
     co = np.empty(len(mesh.vertices) * 3, np.float32)
     mesh.vertices.foreach_get("co", co)
     vertex = loop_vert[first]
@@ -132,13 +132,16 @@ def _vertex_group_weights(mesh, count):
     return out
 
 
-def copy_group_weights(names, src_mesh, obj, kept):
+def copy_group_weights(names, src_mesh, obj, kept, weights=None):
     """The vertex groups `names` (the source object's, in order: since Blender 3.0 they belong
     to the mesh, so take them before obj gets its new one) on obj's current mesh, with the
-    weights its vertices had as `kept` (their indices) in src_mesh."""
+    weights its vertices had as `kept` (their indices) in src_mesh (weights: src_mesh's
+    _vertex_group_weights, when the caller has read them already)."""
     if not names:
         return
-    weights = _vertex_group_weights(src_mesh, len(names))[kept]
+    if weights is None:
+        weights = _vertex_group_weights(src_mesh, len(names))
+    weights = weights[kept]
     for gi, gname in enumerate(names):
         vg = obj.vertex_groups.get(gname) or obj.vertex_groups.new(name=gname)
         col = weights[:, gi]
@@ -161,7 +164,7 @@ def build_lod_mesh(obj, w, triangles, positions, name, source, resample=None):
     distinct = ((tri_vertices[:, 0] != tri_vertices[:, 1]) & (tri_vertices[:, 1] != tri_vertices[:, 2]) &
                 (tri_vertices[:, 0] != tri_vertices[:, 2]))
     keep = np.zeros(len(triangles), bool)
-    keep[np.unique(np.sort(tri_vertices, axis=1), axis=0, return_index=True)[1]] = True
+    keep[unique_rows(np.sort(tri_vertices, axis=1).T)[0]] = True
     keep &= distinct
     if not keep.all():
         triangles, source = triangles[keep], np.asarray(source)[keep]
@@ -172,8 +175,7 @@ def build_lod_mesh(obj, w, triangles, positions, name, source, resample=None):
     pos_of_vertex = np.empty((len(kept), 3), np.float32)
     pos_of_vertex[new_index] = positions[used_wedges]
     me = bpy.data.meshes.new(name)
-    faces = new_index.reshape(-1, 3)
-    me.from_pydata(pos_of_vertex.tolist(), [], faces.tolist())
+    compat.mesh_from_triangles(me, pos_of_vertex, new_index.reshape(-1, 3))
     src_loops = w.loop[used_wedges]  # the original corner whose data each new corner takes
     moved = np.zeros(len(used_wedges), bool)
     if resample is not None and len(src.uv_layers):
@@ -202,17 +204,7 @@ def build_lod_mesh(obj, w, triangles, positions, name, source, resample=None):
         me.polygons.foreach_set(field, vals[polys])
     for m in src.materials:
         me.materials.append(m)
-    # seams and sharp edges of edges that survive between the same two vertices
-    flags = {}
-    for e in src.edges:
-        if e.use_seam or e.use_edge_sharp:
-            flags[tuple(sorted(e.vertices))] = (e.use_seam, e.use_edge_sharp)
-    if flags:
-        for e in me.edges:
-            a, b = kept[e.vertices[0]], kept[e.vertices[1]]
-            f = flags.get((min(a, b), max(a, b)))
-            if f:
-                e.use_seam, e.use_edge_sharp = f
+    _copy_edge_flags(src, me, kept)
     for attr in ("use_auto_smooth", "auto_smooth_angle"):  # before 4.1
         if hasattr(src, attr):
             setattr(me, attr, getattr(src, attr))
@@ -230,6 +222,41 @@ def build_lod_mesh(obj, w, triangles, positions, name, source, resample=None):
         me.normals_split_custom_set(normals.tolist())
     me.update()
     return me, kept
+
+
+def _edge_keys(mesh, vertex_of=None):
+    """Every edge of `mesh` as one int64, its two vertices (through vertex_of, if given) in order."""
+    ev = np.empty(len(mesh.edges) * 2, np.int64)
+    mesh.edges.foreach_get("vertices", ev)
+    ev = ev.reshape(-1, 2)
+    if vertex_of is not None:
+        ev = vertex_of[ev]
+    return ev.min(axis=1) * (2 ** 31) + ev.max(axis=1)
+
+
+def _copy_edge_flags(src, me, kept):
+    """Seams and sharp edges: on me's edges that run between the same two vertices (kept: me's
+    vertex -> src's) as a flagged edge of src."""
+    if not len(src.edges) or not len(me.edges):
+        return
+    flags = {}
+    for field in ("use_seam", "use_edge_sharp"):
+        values = np.empty(len(src.edges), bool)
+        src.edges.foreach_get(field, values)
+        flags[field] = values
+    flagged = flags["use_seam"] | flags["use_edge_sharp"]
+    if not flagged.any():
+        return
+    src_keys = _edge_keys(src)[flagged]
+    order = np.argsort(src_keys)
+    src_keys = src_keys[order]
+    mine = _edge_keys(me, np.asarray(kept))
+    at = np.minimum(np.searchsorted(src_keys, mine), len(src_keys) - 1)
+    found = src_keys[at] == mine
+    for field, values in flags.items():
+        out = np.zeros(len(me.edges), bool)
+        out[found] = values[flagged][order][at[found]]
+        me.edges.foreach_set(field, out)
 
 
 def _remove_object(o):
@@ -376,7 +403,7 @@ def _repeated_polygons(mesh):
         return out
     co = np.empty(len(mesh.vertices) * 3, np.float32)
     mesh.vertices.foreach_get("co", co)
-    _, node = np.unique(co.reshape(-1, 3), axis=0, return_inverse=True)
+    node = unique_rows(co.reshape(-1, 3).T)[1]
     loop_vert = np.empty(len(mesh.loops), np.int64)
     mesh.loops.foreach_get("vertex_index", loop_vert)
     starts = np.empty(n, np.int64)
@@ -387,7 +414,7 @@ def _repeated_polygons(mesh):
         polys = np.flatnonzero(totals == k)
         corners = np.sort(node.reshape(-1)[loop_vert[starts[polys][:, None] + np.arange(k)]], axis=1)
         first = np.zeros(len(polys), bool)
-        first[np.unique(corners, axis=0, return_index=True)[1]] = True
+        first[unique_rows(corners.T)[0]] = True
         out[polys[~first]] = True
     return out
 
@@ -397,10 +424,10 @@ def _distinct_triangles(positions, triangles):
     order: a reversed copy is a repeat too)."""
     if len(triangles) == 0:
         return np.zeros(0, bool)
-    _, node = np.unique(positions, axis=0, return_inverse=True)
+    node = unique_rows(np.asarray(positions).T)[1]
     corners = np.sort(node.reshape(-1)[triangles], axis=1)
     keep = np.zeros(len(triangles), bool)
-    keep[np.unique(corners, axis=0, return_index=True)[1]] = True
+    keep[unique_rows(corners.T)[0]] = True
     return keep
 
 
@@ -508,6 +535,7 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
     coll = lod_collection(context, root.name)
     report = LodReport(screen_height=core_lod.SCREEN_HEIGHT, size=round(size, 6))
     unbound = {}  # object -> the bound modifiers left off its LODs
+    group_weights = {}  # object -> its vertex groups' weights, read once for all levels
     for k, (ratio, per_object, level) in enumerate(plans, start=1):
         made, dropped = [], []
         for o in objects:
@@ -529,7 +557,9 @@ def make_lods(context, objects, ratios, group_name, factor=None, progress=None):
                     lod.modifiers.remove(m)
             # vertex groups: same names, same order, the kept vertices' weights
             if o.vertex_groups:
-                copy_group_weights([g.name for g in o.vertex_groups], o.data, lod, kept)
+                if o.name not in group_weights:
+                    group_weights[o.name] = _vertex_group_weights(o.data, len(o.vertex_groups))
+                copy_group_weights([g.name for g in o.vertex_groups], o.data, lod, kept, group_weights[o.name])
                 if o.vertex_groups.active_index >= 0:
                     lod.vertex_groups.active_index = o.vertex_groups.active_index
             moved = np.empty((len(kept), 3), np.float32)

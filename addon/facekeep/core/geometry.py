@@ -89,3 +89,36 @@ def smoothstep(x):
     """3t^2 - 2t^3 of x clipped to 0..1, in x's own precision (float32 in, float32 out)."""
     t = np.clip(x, 0.0, 1.0)
     return t * t * (3.0 - 2.0 * t)
+
+
+def unique_rows(columns):
+    """The distinct rows of equal-length 1-D `columns` (numbers; -0.0 equals 0.0), as
+    np.unique(np.stack(columns, axis=1), axis=0, return_index=True, return_inverse=True) gives
+    them: (the first row of each distinct one, in the rows' lexicographic order; every row's
+    index into those). np.unique with an axis sorts the rows as records, one comparison per
+    field (4 s of a 1.8M-triangle character's 28 s of LODs); here every column becomes its
+    values' ranks, the ranks one int64 key, and one 1-D sort does the rest."""
+    columns = [np.asarray(c).ravel() for c in columns]
+    n = len(columns[0]) if columns else 0
+    if n == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    key = np.zeros(n, np.int64)
+    span = 1
+    for col in columns:
+        if col.dtype.kind in "iub":
+            lo = int(col.min())
+            code = col.astype(np.int64) - lo
+            size = int(col.max()) - lo + 1
+            if size > n:  # sparse values: their ranks instead
+                values, code = np.unique(col, return_inverse=True)
+                size = len(values)
+        else:
+            values, code = np.unique(col, return_inverse=True)
+            size = len(values)
+        if span * size >= 2 ** 62:  # the key would overflow: the rows so far as ranks first
+            values, key = np.unique(key, return_inverse=True)
+            span = len(values)
+        key = key * size + code.reshape(-1)
+        span *= size
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    return first, inverse.reshape(-1)
