@@ -226,7 +226,7 @@ Mesh::Mesh(const float* positions, std::size_t vertex_count, const std::uint32_t
     detail::require_coordinates("positions", positions, 3 * vertex_count);
     detail::require_triangles(triangles, triangle_count, vertex_count);
     positions_.assign(positions, positions + 3 * vertex_count);
-    triangles_.assign(triangles, triangles + 3 * triangle_count);
+    triangle_count_ = triangle_count;
 
     bounds_ = bounding_box(positions_);
     // weld: vertices within tolerance x diagonal become one node
@@ -235,8 +235,10 @@ Mesh::Mesh(const float* positions, std::size_t vertex_count, const std::uint32_t
     if (tol > 0.0) weld_tolerant(positions_, bounds_, tol, sets);
     else weld_exact(positions_, sets);
     number_nodes(sets, vertex_count, vertex_node_, node_first_vertex_);
-    if (connectivity)
+    if (connectivity) {
+        triangles_.assign(triangles, triangles + 3 * triangle_count);
         valid_triangles_ = build_adjacency(triangles_, vertex_node_, node_first_vertex_.size(), offsets_, adjacency_);
+    }
 }
 
 std::vector<std::uint32_t> Mesh::neighbors(std::size_t v) const {

@@ -90,6 +90,7 @@ public:
         out.phases = phases_;
         out.input_triangles = live_triangles_;
         collapse_passes(out);
+        release_collapse_state();  // the fit's arrays come next: the peak is lower without these
         out.phases.collapse = since(clock_);
         if (!opt_.keep_positions && out.collapses > 0 && opt_.refit_iterations > 0) {
             fit_.prepare(lod());
@@ -440,6 +441,18 @@ private:
         std::uint32_t bits;
         std::memcpy(&bits, &cost, sizeof bits);
         return bits >> 15;  // cost >= 0: the sign bit is 0
+    }
+
+    // What only the collapses use, given back.
+    void release_collapse_state() {
+        BigVector<std::uint32_t>().swap(adj_first_);
+        BigVector<std::uint32_t>().swap(adj_);
+        BigVector<std::uint32_t>().swap(fill_);
+        BigVector<float>().swap(cost_);
+        BigVector<std::uint32_t>().swap(target_);
+        BigVector<std::uint8_t>().swap(is_dirty_);
+        std::vector<std::uint32_t>().swap(dirty_);
+        std::vector<Blocked>().swap(blocked_pool_);
     }
 
     // x is ranked again after this pass

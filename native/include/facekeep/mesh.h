@@ -27,13 +27,15 @@ public:
     // connectivity:    false builds only the weld (vertex_node, node_first_vertex): the
     //                  simplifier keeps its own triangle lists, and the one-ring CSR is a
     //                  quarter of a 1M-triangle Mesh's build time; node_offsets() and
-    //                  node_adjacency() are then empty and valid_triangle_count() is 0.
+    //                  node_adjacency() and triangles() are then empty (a copy of a 1M-
+    //                  triangle input is 12 MB of the simplifier's peak) and
+    //                  valid_triangle_count() is 0.
     // Throws std::invalid_argument naming the argument on bad input.
     Mesh(const float* positions, std::size_t vertex_count, const std::uint32_t* triangles,
          std::size_t triangle_count, float weld_tolerance = 1e-6f, bool connectivity = true);
 
     std::size_t vertex_count() const { return positions_.size() / 3; }
-    std::size_t triangle_count() const { return triangles_.size() / 3; }
+    std::size_t triangle_count() const { return triangle_count_; }
     // Triangles that survived the degeneracy check.
     std::size_t valid_triangle_count() const { return valid_triangles_; }
     // Number of welded nodes (<= vertex_count()).
@@ -70,6 +72,7 @@ private:
     std::vector<std::uint32_t> adjacency_;
     std::array<float, 6> bounds_{};
     std::size_t valid_triangles_ = 0;
+    std::size_t triangle_count_ = 0;
 };
 
 // Per-node value from a per-vertex array: the maximum over the node's vertices.
