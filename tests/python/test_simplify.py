@@ -208,3 +208,25 @@ def test_distances_to_the_lod_are_measured_and_change_nothing(fk):
         assert (d[:-1] >= exact - 1e-6).all()
         assert np.mean(np.abs(d[:-1] - exact) <= 1e-6) >= 0.95, kw
         assert d[:-1].max() > 0
+
+
+def test_the_lod_does_not_depend_on_the_number_of_threads(fk):
+    # the ranking runs on all cores: each thread writes only its own nodes' entries, so one
+    # thread and three give the same LOD, bit for bit
+    import os
+    import subprocess
+    import sys
+    script = f"""
+import sys, hashlib, numpy as np
+sys.path.insert(0, {os.path.dirname(os.path.dirname(fk.__file__))!r})
+from facekeep import _native as fk
+sys.path.insert(0, {os.path.dirname(__file__)!r})
+from test_simplify import sphere
+pos, tris = sphere(fk, seg=160, noise=0.01)
+imp = np.clip(pos[:, 2], 0, 1).astype(np.float32)
+r = fk.simplify(pos, tris, imp, target_triangles=len(tris) // 10, importance_factor=50.0)
+print(hashlib.sha256(np.asarray(r.triangles).tobytes() + np.asarray(r.positions).tobytes()).hexdigest())
+"""
+    out = [subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True,
+                          env=dict(os.environ, OMP_NUM_THREADS=str(n))).stdout for n in (1, 3)]
+    assert out[0] and out[0] == out[1]

@@ -129,7 +129,7 @@ def _plain_rigged_lods(objects, ratio):
 
 
 def in_motion(objects, group_name, ratio, inside, height):
-    """The lowest ratio of a rigged sample in motion: plain Decimate (on the rest mesh, then the
+    """One ratio of a rigged sample in motion: plain Decimate (on the rest mesh, then the
     armature) and FaceKeep's simplifier at plain's triangle count, each posed through the
     character's action (core.formats.InMotion)."""
     plain_objects, remove_plain = _plain_rigged_lods(objects, ratio)
@@ -261,9 +261,9 @@ def evaluate_sample(name, entry, path, settings, ratios):
             pictures["closeups"][ratio] = imgs
             pictures["closeups_textured"][ratio] = imgs_tex
         sample.verdict = verdict(sample.ratios)
-        if motion.armature_of(objects) is not None:
-            low = min(sample.ratios, key=lambda r: r.ratio)
-            low.in_motion = in_motion(objects, settings.group_name, low.ratio, inside, height)
+        if motion.armature_of(objects) is not None:  # every level, posed, next to its rest-pose numbers
+            for row in sample.ratios:
+                row.in_motion = in_motion(objects, settings.group_name, row.ratio, inside, height)
         # the mapping's trade-off: face against body error for several strengths at one ratio
         ratio = 0.1 if 0.1 in ratios else ratios[len(ratios) // 2]
         plain = next(r.plain for r in sample.ratios if r.ratio == ratio)

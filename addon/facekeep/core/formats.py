@@ -424,7 +424,7 @@ class MotionMeasure(Record):
 
 @dataclasses.dataclass
 class InMotion(Record):
-    """A rigged sample's lowest ratio in motion: FaceKeep's simplifier against plain Decimate
+    """One ratio of a rigged sample in motion: FaceKeep's simplifier against plain Decimate
     (applied to the rest mesh, then deformed by the same armature) at the same triangle count."""
     plain: MotionMeasure = _doc(None, "plain Decimate")
     simplifier: MotionMeasure = _doc(None, "FaceKeep's simplifier")
@@ -441,7 +441,7 @@ class EvalRow(Record):
     simplifier: Measure = _doc(None, "FaceKeep's simplifier at plain's triangle count")
     facekeep_vs_plain: VsPlain = _doc(None, "facekeep over plain")
     simplifier_vs_plain: VsPlain = _doc(None, "simplifier over plain")
-    in_motion: typing.Optional[InMotion] = _doc(None, "rigged samples, the lowest ratio: the same in motion")
+    in_motion: typing.Optional[InMotion] = _doc(None, "rigged samples: the same in motion")
 
 
 @dataclasses.dataclass

@@ -42,7 +42,7 @@ def error_stats(distances, height):
 
 
 def motion_sentence(ratio, m):
-    """In motion, in one sentence (a rigged sample's lowest ratio)."""
+    """In motion, in one sentence (one ratio of a rigged sample)."""
     p, s = m.plain, m.simplifier
     out = (f"In motion at ratio {ratio:g} ({len(s.poses)} poses: {s.poses[0]} .. {s.poses[-1]}), FaceKeep's "
            f"simplifier: face {_f(s.face_error.mean)} ({_f(m.face_vs_plain, 3)}x plain Decimate's), body "
