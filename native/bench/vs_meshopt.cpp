@@ -2,7 +2,7 @@
 // meshes (issue 30's yardstick):
 //
 //   build/native/facekeep_vs_meshopt [--ratio 0.1] [--repeat 3] [--sizes 100000,1000000,3000000 | 0]
-//                                    [--memory TRIANGLES] [MESH.fkmesh ...]
+//                                    [--memory TRIANGLES] [--refit ROUNDS] [MESH.fkmesh ...]
 //
 // Meshes: a smooth and a noisy (1 % radial, seeded) sphere per size (triangles), and any
 // .fkmesh files given (scripts/bench/dump_meshes.py writes the samples: uint32 V, uint32 T,
@@ -179,6 +179,8 @@ long peak_rss_kb() {
     return u.ru_maxrss;
 }
 
+int g_refit = facekeep::SimplifyOptions{}.refit_iterations;  // --refit N
+
 void compare(const Mesh& m, double ratio, int repeat) {
     const std::size_t target = std::size_t(std::llround(ratio * double(m.tris())));
     std::vector<double> t_fk, t_mo;
@@ -189,6 +191,7 @@ void compare(const Mesh& m, double ratio, int repeat) {
         auto t0 = std::chrono::steady_clock::now();
         facekeep::SimplifyOptions opt;
         opt.target_triangles = target;
+        opt.refit_iterations = g_refit;
         fk = facekeep::simplify(m.positions.data(), m.vertices(), m.triangles.data(), m.tris(), nullptr, opt);
         t_fk.push_back(seconds_since(t0));
         t0 = std::chrono::steady_clock::now();
@@ -222,6 +225,7 @@ int main(int argc, char** argv) {
         if (a == "--ratio" && i + 1 < argc) ratio = std::atof(argv[++i]);
         else if (a == "--repeat" && i + 1 < argc) repeat = std::max(1, std::atoi(argv[++i]));
         else if (a == "--memory" && i + 1 < argc) memory = std::strtoull(argv[++i], nullptr, 10);
+        else if (a == "--refit" && i + 1 < argc) g_refit = std::atoi(argv[++i]);
         else if (a == "--sizes" && i + 1 < argc) {
             sizes.clear();
             for (char* p = argv[++i]; *p;) {
@@ -248,8 +252,8 @@ int main(int argc, char** argv) {
                     "triangle\n", m.tris(), r.triangles.size() / 3, bytes / 1048576.0, bytes / double(m.tris()));
         return 0;
     }
-    std::printf("meshoptimizer %d.%d, ratio %g, medians of %d interleaved runs\n", MESHOPTIMIZER_VERSION / 1000,
-                MESHOPTIMIZER_VERSION % 1000 / 10, ratio, repeat);
+    std::printf("meshoptimizer %d.%d, ratio %g, medians of %d interleaved runs, FaceKeep's fit %d rounds\n",
+                MESHOPTIMIZER_VERSION / 1000, MESHOPTIMIZER_VERSION % 1000 / 10, ratio, repeat, g_refit);
     for (std::size_t t : sizes)  // (--sizes 0: no spheres)
         if (t >= 100)
             for (double noise : {0.0, 0.01}) compare(sphere(t, noise), ratio, repeat);

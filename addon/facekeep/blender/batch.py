@@ -181,6 +181,8 @@ def process(path, name, job, settings, out):
             blend = out.target(name + ".blend")
             _save_blend(blend, out.atomic)
             outputs.append(blend)
+            timings["save"] = round(time.perf_counter() - t, 4)
+            t = time.perf_counter()
             for fmt in job.export:
                 if fmt == "weights":
                     target = out.target(name + ".weights")
@@ -195,7 +197,8 @@ def process(path, name, job, settings, out):
                     target = export.export_lod(bpy.context, objs, out.target(name + "." + fmt), fmt.upper(),
                                                atomic=out.atomic, lods=lod_objects)
                 outputs.append(target)
-            timings["save"] = round(time.perf_counter() - t, 4)
+            if job.export:
+                timings["export"] = round(time.perf_counter() - t, 4)
     except BaseException:
         for f in outputs:
             if os.path.exists(f):
