@@ -90,6 +90,8 @@ def reimport_fbx(fbx):
 def test_the_victims_chain():
     tmp = tempfile.mkdtemp()
     report = detect(os.path.join(fkt.SAMPLES, "victim.blend"), tmp, "--lods", "0.5,0.25,0.1", "--export", "glb,fbx")
+    fkt.check(report.seconds.get("export", 0) > 0 and "save" in report.seconds,
+              f"the report times the exports apart from the save: {report.seconds}")
     lods = report.lods
     cov = [r.screen_coverage for r in lods.ratios]
     fkt.check(len(cov) == 3 and all(0 < c <= 1 for c in cov) and cov == sorted(cov, reverse=True) and cov[2] < cov[0],
