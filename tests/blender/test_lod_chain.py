@@ -13,6 +13,7 @@ import sys
 import tempfile
 
 import bpy
+import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import fkt  # noqa: E402
@@ -176,6 +177,43 @@ def test_a_rigged_characters_chain_keeps_its_skin():
                 any(m.type == 'ARMATURE' for m in objs[n].modifiers)]
     fkt.check(len(arms) == 1 and sorted(deformed) == sorted(levels),
               f"the FBX's levels hang from the armature and deform with it ({deformed}, armatures {len(arms)})")
+    if len(arms) == 1 and deformed:
+        check_posed(arms[0], [objs[n] for n in deformed])
+
+
+def check_posed(arm, objects):
+    """Posed after the re-import, every level's vertices are where its skin puts them: with the
+    one bone's weight 1 on every vertex, the bone's pose applied to the rest positions."""
+    pb = arm.pose.bones[0]
+    pb.rotation_mode = 'XYZ'
+    pb.rotation_euler = (0.6, 0.0, 0.3)
+    bpy.context.view_layer.update()
+    dg = bpy.context.evaluated_depsgraph_get()
+    mw = np.array(arm.matrix_world)
+    skin = mw @ np.array(pb.matrix) @ np.linalg.inv(np.array(pb.bone.matrix_local)) @ np.linalg.inv(mw)
+    for o in objects:
+        n = len(o.data.vertices)
+        rest = np.empty(3 * n, np.float32)
+        o.data.vertices.foreach_get("co", rest)
+        rest = np.c_[rest.reshape(-1, 3), np.ones(n)] @ np.array(o.matrix_world).T
+        ev = o.evaluated_get(dg)
+        me = ev.to_mesh()
+        try:
+            posed = np.empty(3 * len(me.vertices), np.float32)
+            me.vertices.foreach_get("co", posed)
+        finally:
+            ev.to_mesh_clear()
+        fkt.check(len(posed) == 3 * n, f"{o.name}: the posed mesh has its vertices ({len(posed) // 3} of {n})")
+        if len(posed) != 3 * n:
+            continue
+        posed = np.c_[posed.reshape(-1, 3), np.ones(n)] @ np.array(ev.matrix_world).T
+        want = rest @ skin.T
+        size = np.ptp(rest[:, :3], axis=0).max()
+        off = np.abs(posed[:, :3] - want[:, :3]).max() / size
+        moved = np.abs(posed[:, :3] - rest[:, :3]).max() / size
+        fkt.check(moved > 0.1 and off < 1e-3, f"{o.name}: posed, moved {moved:.3f} of its size, "
+                                              f"{off:.2g} off where its skin puts it")
+    pb.rotation_euler = (0.0, 0.0, 0.0)
 
 
 fkt.run_tests(dict(globals()))
