@@ -155,6 +155,11 @@ def test_a_rigged_characters_chain_keeps_its_skin():
         m = o.modifiers.new("Armature", 'ARMATURE')
         m.object = arm
         o.vertex_groups.new(name="Root").add(list(range(len(o.data.vertices))), 1.0, 'REPLACE')
+        o.shape_key_add(name="Basis")
+        key = o.shape_key_add(name="Swell")
+        co = np.empty(3 * len(o.data.vertices), np.float32)
+        o.data.vertices.foreach_get("co", co)
+        key.data.foreach_set("co", co * 1.05)
     tmp = tempfile.mkdtemp()
     rigged = os.path.join(tmp, "rigged.blend")
     bpy.ops.wm.save_as_mainfile(filepath=rigged)
@@ -168,6 +173,9 @@ def test_a_rigged_characters_chain_keeps_its_skin():
     fkt.check(len(doc.get("skins", [])) >= 1 and sorted(skinned) == sorted(want),
               f"the GLB has the skin on every level ({skinned}; skins {len(doc.get('skins', []))})")
     fkt.check("Root" in names, "and the skeleton's joint")
+    morphed = [n.get("name") for n in doc["nodes"] if "mesh" in n and
+               all(p.get("targets") for p in doc["meshes"][n["mesh"]]["primitives"])]
+    fkt.check(sorted(morphed) == sorted(want), f"the GLB has the shape key on every level ({morphed})")
     if b is not None:
         fkt.check(b.get("skeletons", 0) >= 1, f"Babylon builds the skeleton ({b.get('skeletons')})")
     objs = reimport_fbx(os.path.join(out, "rigged.fbx"))
@@ -177,6 +185,9 @@ def test_a_rigged_characters_chain_keeps_its_skin():
                 any(m.type == 'ARMATURE' for m in objs[n].modifiers)]
     fkt.check(len(arms) == 1 and sorted(deformed) == sorted(levels),
               f"the FBX's levels hang from the armature and deform with it ({deformed}, armatures {len(arms)})")
+    keyed = [n for n in levels if n in objs and objs[n].data.shape_keys is not None
+             and "Swell" in objs[n].data.shape_keys.key_blocks]
+    fkt.check(sorted(keyed) == sorted(levels), f"the FBX's levels keep the shape key ({keyed})")
     if len(arms) == 1 and deformed:
         check_posed(arms[0], [objs[n] for n in deformed])
 
