@@ -160,6 +160,7 @@ def test_a_rigged_characters_chain_keeps_its_skin():
         co = np.empty(3 * len(o.data.vertices), np.float32)
         o.data.vertices.foreach_get("co", co)
         key.data.foreach_set("co", co * 1.05)
+        key.value = 0.0  # (5.x adds a key at 1.0): the rest pose is the basis
     tmp = tempfile.mkdtemp()
     rigged = os.path.join(tmp, "rigged.blend")
     bpy.ops.wm.save_as_mainfile(filepath=rigged)
