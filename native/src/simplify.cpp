@@ -424,7 +424,7 @@ private:
     }
 
     // The nodes' collapses, cheapest first: a counting sort on the top 16 bits of the costs
-    // (8 of exponent, 7 of mantissa: costs within 1 % may swap), equal keys in node order.
+    // (8 of exponent, 8 of mantissa: costs within 0.4 % may swap), equal keys in node order.
     void sort_candidates(std::vector<Candidate>& order) {
         std::vector<std::uint32_t> start(kSortBins + 1, 0);
         const std::size_t n = node_.size();
