@@ -13,8 +13,10 @@ so a set is reproducible without files. Negatives: the same bodies with a blank 
 round, or skin without eyes or mouth) and without a head: these must come out "no face".
 
 Sets: `tune` (seeds 0-11) is what constants may be chosen on; `report` (seeds 100-131) is what
-the numbers are quoted on and is never tuned on. Same generator, so the report set is held out
-only in its draws, not its kind: say so when quoting it.
+the numbers are quoted on and is never tuned on; `fresh` (seeds 200-231) was added when changes
+had been found by looking at the report set's misses (the brims, issue 28): it is for reporting
+such changes and is never looked into (`all` runs tune and report). Same generator, so the held-out
+sets are held out only in their draws, not their kind: say so when quoting them.
 
 Ground truth: the face box is the head's front side (the whole 8 x 8 face, from the front
 plane to a quarter of the head's depth behind it), with the character +Z up and its face
@@ -57,7 +59,7 @@ heldout = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(heldout)
 fit, sheet = heldout.fit, heldout.sheet
 
-SETS = {"tune": range(0, 12), "report": range(100, 132)}
+SETS = {"tune": range(0, 12), "report": range(100, 132), "fresh": range(200, 232)}
 SKINS = {"very light": (0.98, 0.86, 0.78), "light": (0.93, 0.76, 0.62), "medium": (0.76, 0.55, 0.40),
          "brown": (0.55, 0.36, 0.24), "dark": (0.36, 0.23, 0.15), "very dark": (0.20, 0.13, 0.09),
          "green": (0.42, 0.68, 0.32), "blue": (0.30, 0.42, 0.78), "grey": (0.62, 0.62, 0.64)}
@@ -325,7 +327,7 @@ def summarise(rows, variants):
 
 def main(argv):
     p = argparse.ArgumentParser()
-    p.add_argument("--set", dest="which", choices=("tune", "report", "all"), default="tune")
+    p.add_argument("--set", dest="which", choices=("tune", "report", "fresh", "all"), default="tune")
     p.add_argument("--out", default=os.path.join(ROOT, "build", "stylised"))
     p.add_argument("--limit", type=int, default=None)
     p.add_argument("--only", type=lambda t: [v for v in t.split(",") if v], default=[])

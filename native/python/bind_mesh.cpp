@@ -69,6 +69,19 @@ weld_tolerance: vertices closer than weld_tolerance x bounding-box diagonal are
                 return self.component_count();
             },
              "Connected components of the welded mesh (isolated vertices count as one each).")
+        .def("component_labels", [](py::handle self_) {
+                const Mesh& self = live<Mesh>(self_, "Mesh");
+                std::vector<std::uint32_t> labels;
+                {
+                    py::gil_scoped_release release;
+                    labels = self.component_labels();
+                }
+                py::array_t<std::int32_t> out(static_cast<py::ssize_t>(labels.size()));
+                std::copy(labels.begin(), labels.end(), out.mutable_data());
+                return out;
+            },
+             "component_labels() -> int32[V]: the connected component of every vertex of the welded\n"
+             "mesh, numbered 0.. in the order of each component's lowest vertex.")
         .def("__repr__", [](py::handle self_) {
             const Mesh& self = live<Mesh>(self_, "Mesh");
             return "<facekeep.Mesh " + std::to_string(self.vertex_count()) + " vertices, " +

@@ -259,14 +259,31 @@ float Mesh::diagonal() const {
     return static_cast<float>(std::sqrt(dx * dx + dy * dy + dz * dz));
 }
 
-std::size_t Mesh::component_count() const {
+std::vector<std::uint32_t> Mesh::component_labels() const {
+    if (offsets_.size() != node_count() + 1)
+        throw std::logic_error("component_labels: the mesh was built without connectivity");
     UnionFind sets(node_count());
     for (std::size_t n = 0; n < node_count(); ++n)
         for (std::uint32_t k = offsets_[n]; k < offsets_[n + 1]; ++k)
             sets.unite(static_cast<std::uint32_t>(n), adjacency_[k]);
-    std::size_t roots = 0;
-    for (std::size_t n = 0; n < node_count(); ++n) roots += sets.find(static_cast<std::uint32_t>(n)) == n;
-    return roots;
+    // nodes are numbered by their lowest vertex, so numbering roots in node order numbers the
+    // components by their lowest vertex
+    constexpr std::uint32_t unset = std::numeric_limits<std::uint32_t>::max();
+    std::vector<std::uint32_t> root_label(node_count(), unset), labels(vertex_node_.size());
+    std::uint32_t next = 0;
+    for (std::size_t n = 0; n < node_count(); ++n) {
+        std::uint32_t r = sets.find(static_cast<std::uint32_t>(n));
+        if (root_label[r] == unset) root_label[r] = next++;
+    }
+    for (std::size_t v = 0; v < vertex_node_.size(); ++v) labels[v] = root_label[sets.find(vertex_node_[v])];
+    return labels;
+}
+
+std::size_t Mesh::component_count() const {
+    const auto labels = component_labels();
+    std::uint32_t most = 0;
+    for (auto l : labels) most = std::max(most, l + 1);
+    return node_count() == 0 ? 0 : most;
 }
 
 std::vector<float> gather_nodes(const Mesh& mesh, const float* vertex_values) {

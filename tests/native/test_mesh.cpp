@@ -53,6 +53,19 @@ TEST(Mesh, SeamVerticesAreWelded) {
     EXPECT_EQ(m.component_count(), 1u);
 }
 
+// Two pieces (a quad, then a triangle of its own) and an isolated vertex: labels by lowest
+// vertex, seam twins share their node's label.
+TEST(Mesh, ComponentLabelsNumberPiecesByTheirLowestVertex) {
+    std::vector<float> p = {5, 5, 5, 0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0, 0, 0, 0, 3, 0, 0, 4, 0, 0, 3, 1, 0};
+    // vertex 0 isolated; 1..4 a quad (5 = 1's seam twin); 6..8 a triangle
+    std::vector<std::uint32_t> t = {5, 2, 3, 1, 3, 4, 6, 7, 8};
+    Mesh m(p.data(), 9, t.data(), 3);
+    EXPECT_EQ(m.component_labels(), (V{0, 1, 1, 1, 1, 1, 2, 2, 2}));
+    EXPECT_EQ(m.component_count(), 3u);
+    Mesh weld(p.data(), 9, t.data(), 3, 1e-6f, false);
+    EXPECT_THROW(weld.component_labels(), std::logic_error);
+}
+
 // Without connectivity (the simplifier's weld): the same nodes, no one-ring.
 TEST(Mesh, WeldOnlyGivesTheSameNodes) {
     std::vector<float> p = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0, 0, 0, 0, 1, 1, 0};

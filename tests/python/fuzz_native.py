@@ -98,6 +98,7 @@ def api_case(fk, rng, image, mesh, occ, det, bf=None):
         lambda: fk.Occluders.__new__(fk.Occluders).occluded((0, 0, 0), (1, 1, 1)),
         lambda: uninit.neighbors(int(rng.integers(-2, n + 2))),
         lambda: (uninit.bounds(), uninit.weld_map, uninit.component_count(), uninit.diagonal),
+        lambda: uninit.component_labels(),
         lambda: fk.latlong_directions(_value(rng), _value(rng), up=up),
         lambda: fk.geosphere_directions(_value(rng), up=up),
         lambda: fk.score_view(uninit, occ, view, _value(rng) if rng.random() < 0.5 else np.eye(4), 64, 64,

@@ -122,3 +122,65 @@ def unique_rows(columns):
         span *= size
     _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
     return first, inverse.reshape(-1)
+
+
+def _join(count, pairs):
+    """Labels 0..count-1 made equal along `pairs` (int64[K, 2]): each element's label is the
+    lowest index it is joined to."""
+    label = np.arange(count, dtype=np.int64)
+    if not len(pairs):
+        return label
+    a, b = pairs[:, 0], pairs[:, 1]
+    while True:
+        low = np.minimum(label[a], label[b])
+        new = label.copy()
+        np.minimum.at(new, a, low)
+        np.minimum.at(new, b, low)
+        np.minimum.at(new, label, new)  # (the roots too)
+        while True:  # pointer jumping to the roots
+            jumped = new[new]
+            if np.array_equal(jumped, new):
+                break
+            new = jumped
+        if np.array_equal(new, label):
+            return label
+        label = new
+
+
+def flat_sides(positions, triangles, nodes):
+    """The flat sides of a mesh: triangles joined across their shared (welded) edges when each
+    lies in the other's plane to the positions' own float32 precision (a box's side, however
+    finely cut; a curved surface, however dense, is not one). Returns int64[T]: a side's label
+    (its lowest triangle) for every triangle, -1 for a triangle flat with none of its
+    neighbours or without area."""
+    p = np.asarray(positions, np.float64)
+    t = np.asarray(triangles, np.int64)
+    w = np.asarray(nodes, np.int64)[t]
+    out = np.full(len(t), -1, np.int64)
+    if not len(t):
+        return out
+    n = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
+    length = np.linalg.norm(n, axis=1)
+    unit = n / np.where(length > 0, length, 1.0)[:, None]
+    offset = np.einsum("ij,ij->i", unit, p[t[:, 0]])
+    # a float32 coordinate is good to half a unit in its last place: a point of the plane is off
+    # it by at most a few of those of the largest coordinate
+    tol = 4.0 * float(np.finfo(np.float32).eps) * max(float(np.abs(p).max()), 1e-30)
+    tri = np.repeat(np.arange(len(t)), 3)
+    a, b = w.ravel(), np.roll(w, -1, axis=1).ravel()
+    opposite = np.roll(t, -2, axis=1).ravel()  # the corner not on the edge
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    order = np.lexsort((hi, lo))
+    same = (lo[order][1:] == lo[order][:-1]) & (hi[order][1:] == hi[order][:-1])
+    i, j = order[:-1][same], order[1:][same]
+    ti, tj = tri[i], tri[j]
+    ok = (length[ti] > 0) & (length[tj] > 0) & (np.einsum("ij,ij->i", unit[ti], unit[tj]) > 0)
+    ok &= np.abs(np.einsum("ij,ij->i", unit[ti], p[opposite[j]]) - offset[ti]) <= tol
+    ok &= np.abs(np.einsum("ij,ij->i", unit[tj], p[opposite[i]]) - offset[tj]) <= tol
+    pairs = np.stack([ti[ok], tj[ok]], axis=1)
+    if not len(pairs):
+        return out
+    members = np.unique(pairs)
+    label = _join(len(members), np.searchsorted(members, pairs))
+    out[members] = members[label]
+    return out

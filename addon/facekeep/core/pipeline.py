@@ -30,7 +30,7 @@ import numpy as np
 from .detectors import Sources, detect_images
 from .errors import FaceKeepError
 from .evidence import Evidence
-from .geometry import pixel_rays, robust_box, vertex_normals
+from .geometry import flat_sides, pixel_rays, robust_box, vertex_normals
 from .images import has_face_detail, soften
 from .results import CORE_LANDMARKS, Box, Progress, Result, View
 from . import up_axis, verdict
@@ -133,6 +133,7 @@ class Detection:
         self.positions = positions
         self.triangles = triangles
         self._normals = None
+        self._sides = None
         self._surface = None
         self._points = None
         self.scores = np.zeros(len(positions), np.float32)
@@ -228,6 +229,13 @@ class Detection:
         return self._normals
 
     @property
+    def flat_sides(self):
+        """The character's flat sides (core.geometry.flat_sides), computed when first needed."""
+        if self._sides is None:
+            self._sides = flat_sides(self.positions, self.triangles, self.mesh.weld_map)
+        return self._sides
+
+    @property
     def surface(self):
         """The character alone, to find which of its triangles a ray hits (built when first
         needed: most characters never need it)."""
@@ -313,7 +321,8 @@ class Detection:
         t = time.perf_counter()
         status, weights, region, metrics, message = verdict.judge(
             self.evidence, self.fk, self.mesh, self.positions, filtered, info, renders=self.renders,
-            source_names=self.source_names, outliers=int(self.outliers.sum()))
+            source_names=self.source_names, outliers=int(self.outliers.sum()), triangles=self.triangles,
+            sides=self.flat_sides)
         self.timings["postprocess"] += time.perf_counter() - t
         return Result(status, weights, self.scores.copy(), region, metrics,
                       {k: round(v, 4) for k, v in self.timings.items()}, message)

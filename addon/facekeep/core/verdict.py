@@ -6,7 +6,7 @@ import numpy as np
 
 from .detectors import LANDMARKS
 from .geometry import nearest_axis, smoothstep
-from .results import Metrics, landmark_positions
+from .results import CORE_LANDMARKS, Metrics, landmark_positions
 
 # Confidence is full once boxes from this many distinct sampling directions land on the face
 # region. One frontal view gives 3-4 boxes (cascades x passes) from one direction, so the count
@@ -117,6 +117,86 @@ def mirrored(fk, mesh, weights, landmarks, mirror):
                               (axis / np.linalg.norm(axis)).astype(np.float32))
 
 
+def core_vertices(landmarks):
+    """The vertices nearest to the eyes, the nose tip and the mouth (landmarks_3d's) that were found."""
+    return [landmarks[k]["vertex"] for k in (LANDMARKS[i] for i in CORE_LANDMARKS) if k in landmarks]
+
+
+def mirror_pieces(mesh, weighted, landmarks):
+    """Which vertices may gain weight from the mirror (bool[V]), or None for all of them: those of
+    a piece of the mesh (a connected component of the welded mesh) that holds the vertex nearest
+    to an eye, the nose or the mouth, or that has weight of its own (weighted: bool[V]). The
+    mirror pairs a vertex with the vertex nearest to its mirror image within the mean length of
+    its edges, which is what an eyeball, an eyebrow or an ear on the other side needs; but on a
+    low-poly head whose eyes BlazeFace finds a little off-centre the nearest one can lie on
+    another piece: a block character's head corner gave its weight to the corner of a hat's brim
+    beside it (the brim had none of its own), and a fifth of the face region lay outside the
+    face. None without landmarks (the cascades alone) or when every piece may gain."""
+    marks = core_vertices(landmarks)
+    if not marks or not weighted.any():
+        return None
+    labels = mesh.component_labels()
+    allowed = np.zeros(int(labels.max()) + 1, bool)
+    allowed[labels[weighted]] = True
+    allowed[labels[marks]] = True
+    return None if allowed.all() else allowed[labels]
+
+
+def flat_side_weights(weights, positions, triangles, sides, nodes, facing, marks):
+    """The weights spread over the flat sides the face region lies on (sides: geometry.flat_sides):
+    a side that holds a triangle of the region (all three corners at weight >= 0.5) gives all
+    its vertices its highest weight. A face painted on a flat side covers it, but a box head cut
+    into a grid had only the vertices near BlazeFace's box centre weighted (7 of the 25 on its
+    front; the box spans the eyes and mouth, the paint the whole side). A side of more than half
+    the model's area is left alone (a character that is all one plane, as a cut-out), and so is a side
+    without a landmark's vertex (marks: the vertices nearest to the eyes, nose and mouth).
+    Only sides that look where the face looks (facing: the landmarks' face direction; within
+    the detector's field, FACING_COSINE) spread: a box head's other sides hold triangles of the
+    weights' falloff too (a head with bangs over one eye: precision 0.71 -> 0.51 without it).
+    nodes: the welded node of every vertex (its copies on other sides, at seams, gain too)."""
+    if sides is None or not len(triangles) or facing is None or not len(facing):
+        return weights
+    t = np.asarray(triangles, np.int64)
+    region = weights >= 0.5
+    p = np.asarray(positions, np.float64)
+    n = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
+    area = np.linalg.norm(n, axis=1)
+    looks = n @ np.asarray(facing, np.float64) >= FACING_COSINE * area * np.linalg.norm(facing)
+    # the face is painted on the side: one of its triangles has a landmark's vertex (a quad mesh
+    # is full of planar quads, two triangles each: the UFO:AI heads' whole cheeks gained from
+    # those when any side did)
+    nodes = np.asarray(nodes, np.int64)
+    painted = np.isin(nodes[t], nodes[np.asarray(marks, np.int64)]).any(axis=1) if len(marks) else np.zeros(len(t), bool)
+    painted = np.isin(sides, np.unique(sides[painted & (sides >= 0)]))
+    held = painted & region[t].all(axis=1) & looks
+    if not held.any():
+        return weights
+    on = np.isin(sides, np.unique(sides[held]))
+    side_area = np.bincount(sides[on], weights=area[on])
+    on &= side_area[np.where(on, sides, 0)] * 2 <= area.sum()
+    if not on.any():
+        return weights
+    best = np.zeros(int(sides.max()) + 1, np.float64)
+    np.maximum.at(best, sides[on], weights[t[on]].max(axis=1))
+    gain = np.zeros(int(nodes.max()) + 1, np.float64)
+    np.maximum.at(gain, nodes[t[on].ravel()], np.repeat(best[sides[on]], 3))
+    return np.maximum(weights, gain[nodes].astype(weights.dtype))
+
+
+def face_weights(fk, mesh, filtered, positions, landmarks, settings, triangles=(), sides=None, facing=None):
+    """The face's weights from the filtered scores (shape_weights), spread over the flat sides it
+    lies on (flat_side_weights) and mirrored about the face's plane (mirrored) onto the pieces
+    that may take it (mirror_pieces); returns (weights, those pieces' mask or None for all)."""
+    marks = core_vertices(landmarks)
+    shaped = flat_side_weights(shape_weights(fk, mesh, filtered, positions, settings), positions, triangles, sides,
+                               mesh.weld_map, facing, marks)
+    weights = mirrored(fk, mesh, shaped, landmarks, settings.mirror)
+    allowed = mirror_pieces(mesh, shaped > 0, landmarks) if weights is not shaped else None
+    if allowed is not None:
+        weights = np.where(allowed, weights, shaped).astype(np.float32)
+    return weights, allowed
+
+
 def no_face(ev, region, confidence, agree_dirs, min_confidence):
     """Why the region is not a face (the message), or None when it is."""
     if not ev.boxes:
@@ -161,15 +241,16 @@ def shape_weights(fk, mesh, filtered, positions, settings):
     return smoothstep(np.asarray(w, np.float32)).astype(np.float32)
 
 
-def judge(ev, fk, mesh, positions, filtered, info, renders, source_names, outliers):
+def judge(ev, fk, mesh, positions, filtered, info, renders, source_names, outliers, triangles=(), sides=None):
     """The search's verdict on its face region (filtered, info: fk.filter_groups'): (status "ok"
     or "no_face", weights, region, Metrics, message). Adds to ev.warnings when an up axis found
-    by AUTO is not confirmed."""
+    by AUTO is not confirmed. triangles and sides (geometry.flat_sides): see flat_side_weights."""
     s = ev.settings
     region = filtered > 0
     confidence, on_region, agree_dirs, share, seen = agreement(ev, region)
     landmarks = landmarks_3d(ev, on_region, positions)
-    weights = mirrored(fk, mesh, shape_weights(fk, mesh, filtered, positions, s), landmarks["landmarks"], s.mirror)
+    weights, _ = face_weights(fk, mesh, filtered, positions, landmarks["landmarks"], s, triangles, sides,
+                              landmarks["face_direction"])
     metrics = Metrics(
         confidence=round(float(confidence), 4),
         views=len(ev.views),

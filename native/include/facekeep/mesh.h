@@ -63,6 +63,10 @@ public:
     // Number of connected components of the welded graph (isolated nodes count).
     std::size_t component_count() const;
 
+    // The connected component of every original vertex, numbered 0..component_count()-1 in
+    // the order of their lowest vertex (seam twins share their node's component).
+    std::vector<std::uint32_t> component_labels() const;
+
 private:
     std::vector<float> positions_;
     std::vector<std::uint32_t> triangles_;
