@@ -271,3 +271,25 @@ def test_flat_side_weights_leave_planar_quads_alone(fk):
     out = flat_side_weights(w, pos, tris, sides, mesh.weld_map, FRONT, [eye])
     grown = np.flatnonzero(out != w)
     assert 0 < len(grown) <= 4 and np.linalg.norm(pos[grown] - pos[eye], axis=1).max() < 0.5
+
+
+def test_flat_side_weights_find_the_sides_only_when_needed(fk):
+    from facekeep.core.geometry import flat_sides
+    from facekeep.core.verdict import flat_side_weights
+    pos, tris = _box((-1, -1, 0), (1, 1, 2), 4)
+    mesh = fk.Mesh(pos, tris)
+    asked = []
+
+    def sides():
+        asked.append(1)
+        return flat_sides(pos, tris, mesh.weld_map)
+    front = np.isclose(pos[:, 1], -1)
+    centre = front & (np.abs(pos[:, 0]) < 0.6) & (np.abs(pos[:, 2] - 1) < 0.6)
+    w = np.where(centre, 1.0, 0.0).astype(np.float32)
+    mark = [int(np.flatnonzero(centre)[4])]
+    # nothing at the region's level, or the face looking away from it: never asked
+    np.testing.assert_array_equal(flat_side_weights(w * 0.4, pos, tris, sides, mesh.weld_map, FRONT, mark), w * 0.4)
+    np.testing.assert_array_equal(flat_side_weights(w, pos, tris, sides, mesh.weld_map, (0, 1, 0), mark), w)
+    assert not asked
+    out = flat_side_weights(w, pos, tris, sides, mesh.weld_map, FRONT, mark)
+    assert asked == [1] and (out[front] == 1.0).all()

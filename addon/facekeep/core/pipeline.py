@@ -322,7 +322,7 @@ class Detection:
         status, weights, region, metrics, message = verdict.judge(
             self.evidence, self.fk, self.mesh, self.positions, filtered, info, renders=self.renders,
             source_names=self.source_names, outliers=int(self.outliers.sum()), triangles=self.triangles,
-            sides=self.flat_sides)
+            sides=lambda: self.flat_sides)
         self.timings["postprocess"] += time.perf_counter() - t
         return Result(status, weights, self.scores.copy(), region, metrics,
                       {k: round(v, 4) for k, v in self.timings.items()}, message)

@@ -153,8 +153,11 @@ def flat_side_weights(weights, positions, triangles, sides, nodes, facing, marks
     Only sides that look where the face looks (facing: the landmarks' face direction; within
     the detector's field, FACING_COSINE) spread: a box head's other sides hold triangles of the
     weights' falloff too (a head with bangs over one eye: precision 0.71 -> 0.51 without it).
-    nodes: the welded node of every vertex (its copies on other sides, at seams, gain too)."""
-    if sides is None or not len(triangles) or facing is None or not len(facing):
+    nodes: the welded node of every vertex (its copies on other sides, at seams, gain too).
+    sides may be a function that gives them: it is called only once a region triangle looks
+    where the face looks and a landmark's vertex is known (finding the sides of 1.8M triangles
+    took 2.2 s)."""
+    if sides is None or not len(triangles) or facing is None or not len(facing) or not len(marks):
         return weights
     t = np.asarray(triangles, np.int64)
     region = weights >= 0.5
@@ -162,13 +165,17 @@ def flat_side_weights(weights, positions, triangles, sides, nodes, facing, marks
     n = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
     area = np.linalg.norm(n, axis=1)
     looks = n @ np.asarray(facing, np.float64) >= FACING_COSINE * area * np.linalg.norm(facing)
+    candidates = region[t].all(axis=1) & looks
+    if not candidates.any():
+        return weights
+    sides = sides() if callable(sides) else sides
     # the face is painted on the side: one of its triangles has a landmark's vertex (a quad mesh
     # is full of planar quads, two triangles each: the UFO:AI heads' whole cheeks gained from
     # those when any side did)
     nodes = np.asarray(nodes, np.int64)
-    painted = np.isin(nodes[t], nodes[np.asarray(marks, np.int64)]).any(axis=1) if len(marks) else np.zeros(len(t), bool)
+    painted = np.isin(nodes[t], nodes[np.asarray(marks, np.int64)]).any(axis=1)
     painted = np.isin(sides, np.unique(sides[painted & (sides >= 0)]))
-    held = painted & region[t].all(axis=1) & looks
+    held = painted & candidates
     if not held.any():
         return weights
     on = np.isin(sides, np.unique(sides[held]))
